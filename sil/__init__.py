@@ -1,0 +1,1 @@
+"""Orchestration of the SIL loop: FMU plant, virtual tractor ECU, scenarios, runner, outputs, CLI."""

@@ -1,0 +1,1 @@
+"""One module per `tractor-sil` subcommand; each exposes `register(subparsers)`."""
