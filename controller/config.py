@@ -1,0 +1,88 @@
+"""NMPC options with the paper's defaults (§4 of ARCHITECTURE.md); every value is validated."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+from controller.model import NU, NX, VehicleParams
+
+CONTROLLER_MODELS = ("trailer", "tractor")
+SOLVERS = ("baseline", "fast")
+
+
+def _deg(value: float) -> float:
+    return math.radians(value)
+
+
+@dataclass(frozen=True)
+class NmpcConfig:
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    model: str = "trailer"  # "trailer": control the trailer axle; "tractor": the front axle
+    solver: str = "baseline"
+    Ts: float = 0.1
+    N: int = 60
+    Q: tuple[float, ...] = (150.0, 300.0, 1.0, 100.0, 1.0, 100.0)
+    P: tuple[float, ...] = (150.0, 300.0, 1.0, 100.0, 1.0, 100.0)
+    R: tuple[float, ...] = (25.0, 1.0, 1.0)
+    gamma_max: float = _deg(60.0)
+    phi_max: float = _deg(60.0)
+    v_max: float = 2.0
+    omega_max: float = _deg(15.0)  # both omega1 and omega2
+    dv_max: float = 0.5  # per step
+    domega_max: float = _deg(10.0)  # per step
+    max_failures: int = 5  # consecutive failed solves before a controlled stop
+
+    def __post_init__(self) -> None:
+        _check_choice("model", self.model, CONTROLLER_MODELS)
+        _check_choice("solver", self.solver, SOLVERS)
+        _check_positive("Ts", self.Ts)
+        if not isinstance(self.N, int) or isinstance(self.N, bool) or not 1 <= self.N <= 500:
+            raise ValueError(f"NmpcConfig.N must be an integer in [1, 500], got {self.N!r}")
+        _check_weights("Q", self.Q, NX)
+        _check_weights("P", self.P, NX)
+        _check_weights("R", self.R, NU)
+        for name in ("v_max", "omega_max", "dv_max", "domega_max"):
+            _check_positive(name, getattr(self, name))
+        for name in ("gamma_max", "phi_max"):
+            value = getattr(self, name)
+            _check_positive(name, value)
+            if value >= math.pi / 2:
+                raise ValueError(f"NmpcConfig.{name} must be < pi/2 rad, got {value}")
+        if self.vehicle.L_r + self.vehicle.L_f * math.cos(self.gamma_max) <= 0.0:
+            raise ValueError("NmpcConfig: L_r + L_f cos(gamma_max) must be > 0 (model singular)")
+        if not isinstance(self.max_failures, int) or self.max_failures < 1:
+            raise ValueError(
+                f"NmpcConfig.max_failures must be an integer >= 1, got {self.max_failures!r}"
+            )
+
+    def updated(self, **changes: Any) -> NmpcConfig:
+        """A validated copy with some options changed (unknown names are an error)."""
+        known = {f.name for f in fields(self)}
+        unknown = set(changes) - known
+        if unknown:
+            raise ValueError(
+                f"NmpcConfig: unknown option(s) {sorted(unknown)}; known: {sorted(known)}"
+            )
+        return replace(self, **changes)
+
+
+def _check_choice(name: str, value: object, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ValueError(f"NmpcConfig.{name} must be one of {choices}, got {value!r}")
+
+
+def _check_positive(name: str, value: object) -> None:
+    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
+        raise ValueError(f"NmpcConfig.{name} must be a finite number, got {value!r}")
+    if value <= 0:
+        raise ValueError(f"NmpcConfig.{name} must be > 0, got {value}")
+
+
+def _check_weights(name: str, values: tuple[float, ...], size: int) -> None:
+    if len(values) != size:
+        raise ValueError(f"NmpcConfig.{name} needs {size} weights, got {len(values)}")
+    for w in values:
+        if not isinstance(w, int | float) or not math.isfinite(w) or w < 0:
+            raise ValueError(f"NmpcConfig.{name} weights must be finite and >= 0, got {values!r}")
