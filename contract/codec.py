@@ -1,0 +1,66 @@
+"""Encode/decode contract messages as versioned JSON, with the Zenoh encoding each declares."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any, TypeVar
+
+from contract.errors import ContractError
+from contract.messages import MESSAGE_TYPES
+
+VERSION = 1
+MAX_PAYLOAD_BYTES = 1 << 20  # a 60-step plan is ~10 kB; anything near this size is garbage
+T = TypeVar("T")
+
+_BY_TYPE: dict[str, type] = {cls.TYPE: cls for cls in MESSAGE_TYPES}
+
+
+def encoding(cls: type) -> str:
+    """The Zenoh encoding string to declare for a message type (MIME plus schema)."""
+    return f"application/json;tractor-sil/{cls.TYPE}/v{VERSION}"
+
+
+def encode(message: Any) -> bytes:
+    payload = {"type": message.TYPE, "version": VERSION, **message.to_payload()}
+    try:
+        # allow_nan=False: a NaN must never leave a component looking like a number.
+        return json.dumps(payload, allow_nan=False, separators=(",", ":")).encode()
+    except ValueError as exc:
+        raise ContractError(f"cannot encode {message.TYPE}: {exc}") from exc
+
+
+def decode(data: bytes | bytearray | memoryview, expected: type[T]) -> T:
+    """Parse a payload of the expected type; anything else raises ContractError with the reason."""
+    obj = _parse(bytes(data))
+    kind = obj.get("type")
+    if kind != expected.TYPE:  # type: ignore[attr-defined]
+        raise ContractError(f"expected a {expected.TYPE!r} payload, got type {kind!r}")  # type: ignore[attr-defined]
+    version = obj.get("version")
+    if version != VERSION or isinstance(version, bool):
+        raise ContractError(f"unsupported {kind} version {version!r}; this side speaks {VERSION}")
+    return expected.from_payload(obj)  # type: ignore[attr-defined,no-any-return]
+
+
+def _parse(data: bytes) -> dict[str, Any]:
+    if len(data) > MAX_PAYLOAD_BYTES:
+        raise ContractError(f"payload of {len(data)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+    try:
+        obj = json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise ContractError(f"payload is not valid UTF-8 JSON: {exc}") from exc
+    if not isinstance(obj, dict):
+        raise ContractError("payload must be a JSON object")
+    return obj
+
+
+def _reject_constant(name: str) -> float:
+    # Python's json accepts NaN/Infinity literals; the contract does not.
+    raise ContractError(f"non-finite number {name} in payload")
+
+
+def assert_finite(values: Any) -> None:
+    """For producers: refuse to publish non-finite numbers (raises ContractError)."""
+    for v in values:
+        if not math.isfinite(v):
+            raise ContractError(f"non-finite value {v!r}")
