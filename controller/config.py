@@ -6,9 +6,9 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-from controller.model import NU, NX, VehicleParams
+from controller.model import CONTROLLER_MODELS, NU, NX, VehicleParams
+from controller.obstacles import Ellipse
 
-CONTROLLER_MODELS = ("trailer", "tractor")
 SOLVERS = ("baseline", "fast")
 
 
@@ -33,6 +33,8 @@ class NmpcConfig:
     dv_max: float = 0.5  # per step
     domega_max: float = _deg(10.0)  # per step
     max_failures: int = 5  # consecutive failed solves before a controlled stop
+    obstacles: tuple[Ellipse, ...] = ()  # keep-out ellipses (paper §3), none by default
+    max_iter: int = 200  # IPOPT iteration cap of the baseline (a capped solve counts as failed)
 
     def __post_init__(self) -> None:
         _check_choice("model", self.model, CONTROLLER_MODELS)
@@ -56,6 +58,23 @@ class NmpcConfig:
             raise ValueError(
                 f"NmpcConfig.max_failures must be an integer >= 1, got {self.max_failures!r}"
             )
+        if self.max_failures >= self.N:
+            raise ValueError(
+                f"NmpcConfig.max_failures must be < N (the fallback plan has N steps), "
+                f"got {self.max_failures} with N={self.N}"
+            )
+        if not isinstance(self.vehicle, VehicleParams):
+            raise ValueError(f"NmpcConfig.vehicle must be VehicleParams, got {self.vehicle!r}")
+        if not isinstance(self.obstacles, tuple) or not all(
+            isinstance(o, Ellipse) for o in self.obstacles
+        ):
+            raise ValueError("NmpcConfig.obstacles must be a tuple of Ellipse")
+        if (
+            not isinstance(self.max_iter, int)
+            or isinstance(self.max_iter, bool)
+            or self.max_iter < 1
+        ):
+            raise ValueError(f"NmpcConfig.max_iter must be an integer >= 1, got {self.max_iter!r}")
 
     def updated(self, **changes: Any) -> NmpcConfig:
         """A validated copy with some options changed (unknown names are an error)."""

@@ -10,8 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 STATE_NAMES: tuple[str, ...] = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")
+# The tractor-only controller model (paper §4.1) controls the front axle instead of the trailer.
+TRACTOR_STATE_NAMES: tuple[str, ...] = ("x_f", "y_f", "theta_r", "gamma", "beta", "phi")
+CONTROLLER_MODELS: tuple[str, ...] = ("trailer", "tractor")
 INPUT_NAMES: tuple[str, ...] = ("v_f", "omega1", "omega2")
 NX = len(STATE_NAMES)
 NU = len(INPUT_NAMES)
@@ -81,14 +85,111 @@ def dynamics(p: VehicleParams) -> ca.Function:
     return ca.Function("f", [x, u], [xdot], ["x", "u"], ["xdot"])
 
 
+def tractor_dynamics(p: VehicleParams) -> ca.Function:
+    """Continuous-time f(z, u) of the tractor-only model, z = [x_f, y_f, theta_r, gamma, beta, phi].
+
+    The front axle moves along its wheels' heading theta_r + gamma + phi (no lateral slip); the
+    angles evolve exactly as in the trailer-aware model.
+    """
+    z = ca.SX.sym("z", NX)
+    u = ca.SX.sym("u", NU)
+    theta_r, gamma, phi = z[2], z[3], z[5]
+    dtheta_r, _, dtheta_t = _rates(p, z, u)
+    heading = theta_r + gamma + phi
+    zdot = ca.vertcat(
+        u[0] * ca.cos(heading), u[0] * ca.sin(heading), dtheta_r, u[1], dtheta_r - dtheta_t, u[2]
+    )
+    return ca.Function("f_tractor", [z, u], [zdot], ["x", "u"], ["xdot"])
+
+
+def controller_dynamics(p: VehicleParams, model: str) -> ca.Function:
+    """f(x, u) of the named controller model ("trailer" or "tractor")."""
+    if model == "trailer":
+        return dynamics(p)
+    if model == "tractor":
+        return tractor_dynamics(p)
+    raise ValueError(f"controller model must be one of {CONTROLLER_MODELS}, got {model!r}")
+
+
+def _points(p: VehicleParams, x: ca.SX) -> dict[str, ca.SX]:
+    """Axle and hitch positions from a trailer-aware state (paper Eq. 1)."""
+    theta_r, gamma, beta = x[2], x[3], x[4]
+    trailer = x[0:2]
+    hitch = trailer + p.d2 * _e(theta_r - beta)
+    rear = hitch + p.d1 * _e(theta_r)
+    joint = rear + p.L_r * _e(theta_r)
+    front = joint + p.L_f * _e(theta_r + gamma)
+    return {"trailer": trailer, "hitch": hitch, "rear": rear, "joint": joint, "front": front}
+
+
+def geometry(p: VehicleParams) -> ca.Function:
+    """All body points (trailer axle, hitch, rear axle, articulation joint, front axle)."""
+    x = ca.SX.sym("x", NX)
+    pts = _points(p, x)
+    return ca.Function("geometry", [x], list(pts.values()), ["x"], list(pts))
+
+
 def front_axle(p: VehicleParams) -> ca.Function:
     """Front axle position (x_f, y_f) from the trailer-aware state."""
     x = ca.SX.sym("x", NX)
+    return ca.Function("front_axle", [x], [_points(p, x)["front"]], ["x"], ["p_f"])
+
+
+def trailer_from_front(p: VehicleParams) -> ca.Function:
+    """Trailer axle position from a tractor-only state z (the inverse of the front-axle map)."""
+    z = ca.SX.sym("z", NX)
+    theta_r, gamma, beta = z[2], z[3], z[4]
+    back = p.L_f * _e(theta_r + gamma) + (p.L_r + p.d1) * _e(theta_r) + p.d2 * _e(theta_r - beta)
+    return ca.Function("trailer_from_front", [z], [z[0:2] - back], ["x"], ["p_t"])
+
+
+def body_positions(p: VehicleParams, model: str) -> dict[str, ca.Function]:
+    """Trailer and front axle positions as functions of the *controller* model's state."""
+    x = ca.SX.sym("x", NX)
+    if model == "trailer":
+        pts = _points(p, x)
+        trailer, front = pts["trailer"], pts["front"]
+    elif model == "tractor":
+        trailer, front = trailer_from_front(p)(x), x[0:2]
+    else:
+        raise ValueError(f"controller model must be one of {CONTROLLER_MODELS}, got {model!r}")
+    return {
+        "trailer": ca.Function("trailer_pos", [x], [trailer]),
+        "front": ca.Function("front_pos", [x], [front]),
+    }
+
+
+def plant_to_controller(p: VehicleParams, model: str, x_plant: np.ndarray) -> np.ndarray:
+    """Map the plant's trailer-aware state to the controller model's state (a copy)."""
+    x = np.asarray(x_plant, dtype=float).reshape(NX).copy()
+    if model == "trailer":
+        return x
+    if model == "tractor":
+        x[0:2] = _front_numeric(p, x)
+        return x
+    raise ValueError(f"controller model must be one of {CONTROLLER_MODELS}, got {model!r}")
+
+
+def controller_to_plant(p: VehicleParams, model: str, z: np.ndarray) -> np.ndarray:
+    """Inverse of plant_to_controller (e.g. to place the vehicle at a path start)."""
+    x = np.asarray(z, dtype=float).reshape(NX).copy()
+    if model == "trailer":
+        return x
+    if model == "tractor":
+        x[0:2] = np.asarray(trailer_from_front(p)(x)).ravel()
+        return x
+    raise ValueError(f"controller model must be one of {CONTROLLER_MODELS}, got {model!r}")
+
+
+def _front_numeric(p: VehicleParams, x: np.ndarray) -> np.ndarray:
     theta_r, gamma, beta = x[2], x[3], x[4]
     theta_t = theta_r - beta
-    rear = x[0:2] + p.d2 * _e(theta_t) + p.d1 * _e(theta_r)
-    front = rear + p.L_r * _e(theta_r) + p.L_f * _e(theta_r + gamma)
-    return ca.Function("front_axle", [x], [front], ["x"], ["p_f"])
+    reach = p.L_f * _e_np(theta_r + gamma) + (p.L_r + p.d1) * _e_np(theta_r)
+    return x[0:2] + p.d2 * _e_np(theta_t) + reach
+
+
+def _e_np(theta: float) -> np.ndarray:
+    return np.array([np.cos(theta), np.sin(theta)])
 
 
 def _e(theta: ca.SX) -> ca.SX:
