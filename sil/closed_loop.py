@@ -1,0 +1,161 @@
+"""In-process closed loop: the NMPC guidance against the plant FMU through fmpy, no middleware.
+
+Lockstep at Ts: at step k the plant state x(k·Ts) goes to the guidance, whose command is applied
+over [k·Ts, (k+1)·Ts]. The run covers the reference and a short tail so the vehicle comes to a stop.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from controller.config import NmpcConfig
+from controller.guidance import Command, Guidance
+from controller.model import STATE_NAMES, controller_to_plant, plant_to_controller
+from controller.reference import ReferencePath, paper_field
+from sil.metrics import compute_metrics
+
+SCENARIOS = ("paper-field",)
+STOP_TAIL_S = 3.0  # run on after the reference ends so the final stop is part of the log
+
+
+class Plant(Protocol):
+    def set_inputs(self, v_f: float, omega1: float, omega2: float) -> None: ...
+    def do_step(self, dt: float) -> None: ...
+    def state(self) -> np.ndarray: ...
+    def outputs(self) -> dict[str, float]: ...
+
+
+def scenario_reference(name: str, Ts: float) -> ReferencePath:
+    if name == "paper-field":
+        return paper_field(Ts=Ts)
+    raise ValueError(f"unknown scenario {name!r}; known: {SCENARIOS}")
+
+
+def start_state(config: NmpcConfig, reference: ReferencePath) -> np.ndarray:
+    """At rest, straight, with the *controlled* point (trailer or front axle) on the path start."""
+    z = np.zeros(len(STATE_NAMES))
+    z[0:2], z[2] = reference.xy[0], reference.yaw[0]
+    return controller_to_plant(config.vehicle, config.model, z)
+
+
+@dataclass
+class ClosedLoopLog:
+    """One row per step k (time k·Ts): the state the controller saw and what it commanded."""
+
+    time: list[float] = field(default_factory=list)
+    state: list[np.ndarray] = field(default_factory=list)
+    front_xy: list[tuple[float, float]] = field(default_factory=list)
+    u: list[np.ndarray] = field(default_factory=list)
+    mode: list[str] = field(default_factory=list)
+    status: list[str] = field(default_factory=list)
+    solve_ms: list[float] = field(default_factory=list)
+    iterations: list[int] = field(default_factory=list)
+
+    def record(self, t: float, x: np.ndarray, outputs: dict[str, float], cmd: Command) -> None:
+        self.time.append(t)
+        self.state.append(x)
+        self.front_xy.append((outputs["x_f"], outputs["y_f"]))
+        self.u.append(cmd.u)
+        self.mode.append(cmd.mode)
+        self.status.append(cmd.status)
+        self.solve_ms.append(cmd.solve_ms)
+        self.iterations.append(cmd.iterations)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "time": np.array(self.time),
+            "state": np.array(self.state).reshape(-1, len(STATE_NAMES)),
+            "front_xy": np.array(self.front_xy).reshape(-1, 2),
+            "u": np.array(self.u).reshape(-1, 3),
+            "mode": np.array(self.mode, dtype=str),
+            "status": np.array(self.status, dtype=str),
+            "solve_ms": np.array(self.solve_ms),
+            "iterations": np.array(self.iterations),
+        }
+
+
+def run_closed_loop(
+    config: NmpcConfig,
+    reference: ReferencePath,
+    plant: Plant,
+    steps: int | None = None,
+    guidance: Guidance | None = None,
+) -> ClosedLoopLog:
+    """Run `steps` samples (default: the reference plus a stop tail); the plant must be at its start."""
+    if abs(reference.Ts - config.Ts) > 1e-12:
+        raise ValueError(f"reference Ts {reference.Ts} differs from the NMPC's Ts {config.Ts}")
+    total = len(reference) + round(STOP_TAIL_S / config.Ts) if steps is None else steps
+    if not isinstance(total, int) or total < 1:
+        raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
+    guidance = guidance or Guidance(config, reference)
+    log = ClosedLoopLog()
+    for k in range(total):
+        x = plant.state()
+        cmd = guidance.step(x, k)
+        log.record(k * config.Ts, x, plant.outputs(), cmd)
+        plant.set_inputs(*(float(v) for v in cmd.u))
+        plant.do_step(config.Ts)
+    return log
+
+
+def metrics_for(log: ClosedLoopLog, reference: ReferencePath) -> dict:
+    arrays = log.arrays()
+    failures = int(np.sum(arrays["mode"] != "nmpc"))
+    return compute_metrics(
+        reference,
+        arrays["time"],
+        arrays["state"][:, 0:2],
+        arrays["solve_ms"],
+        failures,
+        steps=len(arrays["time"]),
+    )
+
+
+def write_outputs(
+    out: Path, log: ClosedLoopLog, reference: ReferencePath, metrics: dict, run_info: dict
+) -> None:
+    """metrics.json, run.json (what was run) and trajectory.npz / trajectory.csv."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    (out / "run.json").write_text(json.dumps(run_info, indent=2) + "\n")
+    a = log.arrays()
+    k = np.minimum(np.rint(a["time"] / reference.Ts).astype(int), len(reference) - 1)
+    np.savez_compressed(
+        out / "trajectory.npz",
+        **a,
+        ref_xy=reference.xy[k],
+        ref_yaw=reference.yaw[k],
+        ref_label=reference.labels[k],
+        path_xy=reference.xy,
+        path_label=reference.labels,
+    )
+    header = [
+        "time",
+        *STATE_NAMES,
+        "x_f",
+        "y_f",
+        "v_f",
+        "omega1",
+        "omega2",
+        "x_ref",
+        "y_ref",
+        "label",
+        "mode",
+        "solve_ms",
+    ]
+    with (out / "trajectory.csv").open("w") as fh:
+        fh.write(",".join(header) + "\n")
+        for i in range(len(a["time"])):
+            row = [a["time"][i], *a["state"][i], *a["front_xy"][i], *a["u"][i], *reference.xy[k[i]]]
+            fh.write(",".join(f"{v:.6g}" for v in row))
+            fh.write(f",{reference.labels[k[i]]},{a['mode'][i]},{a['solve_ms'][i]:.3f}\n")
+
+
+def controlled_points(config: NmpcConfig, state: np.ndarray) -> np.ndarray:
+    """xy of the point the controller steers (trailer or front axle) for each logged state."""
+    return np.array([plant_to_controller(config.vehicle, config.model, x)[:2] for x in state])

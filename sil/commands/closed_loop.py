@@ -1,0 +1,94 @@
+"""`tractor-sil closed-loop`: the NMPC against the plant FMU in one process, metrics to a directory."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
+from sil.closed_loop import (
+    SCENARIOS,
+    metrics_for,
+    run_closed_loop,
+    scenario_reference,
+    start_state,
+    write_outputs,
+)
+from sil.fmu_plant import FmuPlant
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "closed-loop",
+        help="run the NMPC against the plant FMU in-process and write metrics.json",
+        description="Closed loop NMPC vs the plant FMU (fmpy), lockstep at Ts; writes "
+        "metrics.json, run.json, trajectory.npz and trajectory.csv to --out.",
+    )
+    p.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
+    p.add_argument(
+        "--controller",
+        choices=CONTROLLER_MODELS,
+        default="trailer",
+        help="trailer-aware (paper §4.2) or tractor-only (front axle, §4.1) model",
+    )
+    p.add_argument("--solver", choices=SOLVERS, default="baseline")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="number of samples (default: whole reference + 3 s stop tail)",
+    )
+    p.add_argument("--horizon", type=int, default=None, help="NMPC horizon N (default 60)")
+    p.add_argument("--fmu", type=Path, default=None, help="plant FMU (default: the built one)")
+    p.add_argument("--plot", action="store_true", help="also write trajectory.png")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.steps is not None and args.steps < 1:
+        print("closed-loop: --steps must be >= 1", file=sys.stderr)
+        return 2
+    changes = {"model": args.controller, "solver": args.solver}
+    if args.horizon is not None:
+        changes["N"] = args.horizon
+    try:
+        config = NmpcConfig().updated(**changes)
+    except ValueError as exc:
+        print(f"closed-loop: {exc}", file=sys.stderr)
+        return 2
+    reference = scenario_reference(args.scenario, config.Ts)
+    x0 = start_state(config, reference)
+    initial = dict(
+        zip(("x_t", "y_t", "theta_r", "gamma", "beta", "phi"), map(float, x0), strict=True)
+    )
+    vehicle = config.vehicle
+    params = {"L_f": vehicle.L_f, "L_r": vehicle.L_r, "d1": vehicle.d1, "d2": vehicle.d2}
+    started = time.perf_counter()
+    with FmuPlant(args.fmu, params=params, initial=initial) as plant:
+        log = run_closed_loop(config, reference, plant, steps=args.steps)
+    wall_s = time.perf_counter() - started
+    metrics = metrics_for(log, reference)
+    info = {
+        "scenario": args.scenario,
+        "controller": args.controller,
+        "solver": args.solver,
+        "N": config.N,
+        "Ts": config.Ts,
+        "steps": metrics["steps"],
+        "wall_s": round(wall_s, 2),
+    }
+    write_outputs(args.out, log, reference, metrics, info)
+    if args.plot:
+        from sil.closed_loop_plot import plot_trajectory
+
+        plot_trajectory(
+            args.out / "trajectory.npz",
+            args.out / "trajectory.png",
+            title=f"{args.scenario}: {args.controller} model, {args.solver} solver",
+        )
+    print(json.dumps(metrics, indent=2))
+    return 0

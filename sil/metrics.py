@@ -1,0 +1,123 @@
+"""Tracking and timing metrics over logged arrays (shared by the in-process and Zenoh/CAN loops).
+
+World frame (the paper's): e_x, e_y = trailer position - time-indexed reference sample.
+Path frame: cross-track (signed, left > 0) and along-track (arc length) error against the nearest
+path point. Samples are split by the reference label (straight / turn); "mid-row" straight samples
+are at least `settle_s` from any turn and from the path ends; "settled" excludes the first
+`settle_s` and the final stop (the last `stop_s` of the reference and any time after it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.reference import STRAIGHT, TURN, ReferencePath
+
+METRIC_KEYS = {
+    "tracking": {
+        "world": (
+            "ey_straight_mid_max",
+            "ey_straight_max",
+            "ey_turn_max",
+            "ex_max",
+            "ex_max_settled",
+        ),
+        "path": ("cross_track_straight_max", "cross_track_turn_max", "along_track_max"),
+    },
+    "timing": ("solve_ms", "failures"),
+}
+
+
+def _max_abs(values: np.ndarray) -> float | None:
+    return float(np.max(np.abs(values))) if values.size else None
+
+
+def errors(reference: ReferencePath, time: np.ndarray, trailer_xy: np.ndarray) -> dict:
+    """Per-sample errors for every logged sample inside the reference's time span."""
+    time = np.asarray(time, dtype=float)
+    xy = np.asarray(trailer_xy, dtype=float)
+    if time.ndim != 1 or xy.shape != (len(time), 2):
+        raise ValueError(f"need time (M,) and trailer_xy (M, 2), got {time.shape}, {xy.shape}")
+    if not np.all(np.isfinite(time)) or not np.all(np.isfinite(xy)):
+        raise ValueError("logged time / positions contain non-finite values")
+    k = np.rint(time / reference.Ts).astype(int)
+    inside = (k >= 0) & (k < len(reference))
+    k, time, xy = k[inside], time[inside], xy[inside]
+    world = xy - reference.xy[k]
+    near = reference.nearest(xy, reference.s[k])
+    return {
+        "k": k,
+        "time": time,
+        "ex": world[:, 0],
+        "ey": world[:, 1],
+        "cross": near["cross"],
+        "along": near["s"] - reference.s[k],
+        "label": reference.labels[k],
+        "near_label": near["label"],
+    }
+
+
+def mid_row_mask(reference: ReferencePath, settle_s: float) -> np.ndarray:
+    """Straight reference samples at least settle_s from any turn sample and from the ends."""
+    n = len(reference)
+    idx = np.arange(n)
+    boundaries = np.concatenate([np.flatnonzero(reference.labels == TURN), [-1, n]])
+    distance = np.min(np.abs(idx[:, None] - boundaries[None, :]), axis=1) * reference.Ts
+    return (reference.labels == STRAIGHT) & (distance >= settle_s - 1e-9)
+
+
+def tracking_metrics(
+    reference: ReferencePath,
+    time: np.ndarray,
+    trailer_xy: np.ndarray,
+    settle_s: float = 3.0,
+    stop_s: float = 3.0,
+) -> dict:
+    e = errors(reference, time, trailer_xy)
+    straight, turn = e["label"] == STRAIGHT, e["label"] == TURN
+    mid = mid_row_mask(reference, settle_s)[e["k"]]
+    settled = (e["time"] >= settle_s - 1e-9) & (e["time"] <= reference.duration - stop_s + 1e-9)
+    return {
+        "world": {
+            "ey_straight_mid_max": _max_abs(e["ey"][mid]),
+            "ey_straight_max": _max_abs(e["ey"][straight]),
+            "ey_turn_max": _max_abs(e["ey"][turn]),
+            "ex_max": _max_abs(e["ex"]),
+            "ex_max_settled": _max_abs(e["ex"][settled]),
+        },
+        "path": {
+            "cross_track_straight_max": _max_abs(e["cross"][e["near_label"] == STRAIGHT]),
+            "cross_track_turn_max": _max_abs(e["cross"][e["near_label"] == TURN]),
+            "along_track_max": _max_abs(e["along"]),
+        },
+    }
+
+
+def timing_metrics(solve_ms: np.ndarray, failures: int) -> dict:
+    ms = np.asarray(solve_ms, dtype=float)
+    ms = ms[np.isfinite(ms)]
+    stats = (
+        {q: float(np.percentile(ms, p)) for q, p in (("median", 50), ("p95", 95), ("p99", 99))}
+        if ms.size
+        else dict.fromkeys(("median", "p95", "p99"))
+    )
+    stats["max"] = float(ms.max()) if ms.size else None
+    return {"solve_ms": stats, "failures": int(failures)}
+
+
+def compute_metrics(
+    reference: ReferencePath,
+    time: np.ndarray,
+    trailer_xy: np.ndarray,
+    solve_ms: np.ndarray,
+    failures: int,
+    steps: int,
+    settle_s: float = 3.0,
+    stop_s: float = 3.0,
+) -> dict:
+    """The metrics.json document: tracking (m), timing (ms), failures and steps."""
+    return {
+        "tracking": tracking_metrics(reference, time, trailer_xy, settle_s, stop_s),
+        "timing": timing_metrics(solve_ms, failures),
+        "steps": int(steps),
+    }
