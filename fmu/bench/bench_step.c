@@ -1,5 +1,5 @@
 /* Raw C cost of the model's communication step (no FMI layer, no importer):
- * usage: bench_step [seconds_per_step=0.1] [h_max=0.01] [steps=200000]
+ * usage: bench_step [seconds_per_step=0.1] [h_max=0.02] [steps=200000]
  * prints ns per communication step and per RK4 sub-step. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -15,7 +15,7 @@ static double now(void) {
 
 int main(int argc, char **argv) {
     const double h = argc > 1 ? atof(argv[1]) : 0.1;
-    const double h_max = argc > 2 ? atof(argv[2]) : 0.01;
+    const double h_max = argc > 2 ? atof(argv[2]) : 0.02;
     const long steps = argc > 3 ? atol(argv[3]) : 200000;
     ModelData m;
     model_reset(&m);

@@ -93,7 +93,7 @@ static const VariableInfo VARIABLES[N_REALS] = {
     [VR_TAU_GAMMA] = {"tau_gamma", KIND_PARAMETER, 0.0},
     [VR_TAU_PHI] = {"tau_phi", KIND_PARAMETER, 0.0},
     [VR_TAU_V] = {"tau_v", KIND_PARAMETER, 0.0},
-    [VR_H_MAX] = {"h_max", KIND_PARAMETER, 0.01},
+    [VR_H_MAX] = {"h_max", KIND_PARAMETER, 0.02},
 };
 
 #endif

@@ -164,8 +164,8 @@
     <ScalarVariable name="tau_v" valueReference="45" description="speed time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="0.0"/>
     </ScalarVariable>
-    <ScalarVariable name="h_max" valueReference="46" description="largest internal RK4 sub-step" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="0.01"/>
+    <ScalarVariable name="h_max" valueReference="46" description="largest internal RK4 sub-step (smaller if a lag time constant needs it)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.02"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -53,7 +53,7 @@
     <Float64 name="tau_gamma" valueReference="43" description="articulation servo time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.0"/>
     <Float64 name="tau_phi" valueReference="44" description="steering servo time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.0"/>
     <Float64 name="tau_v" valueReference="45" description="speed time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.0"/>
-    <Float64 name="h_max" valueReference="46" description="largest internal RK4 sub-step" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.01"/>
+    <Float64 name="h_max" valueReference="46" description="largest internal RK4 sub-step (smaller if a lag time constant needs it)" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.02"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="1"/>
