@@ -37,6 +37,8 @@ class NmpcConfig:
     max_iter: int = 200  # IPOPT iteration cap of the baseline (a capped solve counts as failed)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.vehicle, VehicleParams):
+            raise ValueError(f"NmpcConfig.vehicle must be VehicleParams, got {self.vehicle!r}")
         _check_choice("model", self.model, CONTROLLER_MODELS)
         _check_choice("solver", self.solver, SOLVERS)
         _check_positive("Ts", self.Ts)
@@ -63,8 +65,6 @@ class NmpcConfig:
                 f"NmpcConfig.max_failures must be < N (the fallback plan has N steps), "
                 f"got {self.max_failures} with N={self.N}"
             )
-        if not isinstance(self.vehicle, VehicleParams):
-            raise ValueError(f"NmpcConfig.vehicle must be VehicleParams, got {self.vehicle!r}")
         if not isinstance(self.obstacles, tuple) or not all(
             isinstance(o, Ellipse) for o in self.obstacles
         ):

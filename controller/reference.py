@@ -18,6 +18,11 @@ from controller.model import NX, VehicleParams
 STRAIGHT, TURN = "straight", "turn"
 
 
+def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """z component of the cross product of 2-D vectors (row-wise)."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
 def _e(theta: float) -> np.ndarray:
     return np.array([math.cos(theta), math.sin(theta)])
 
@@ -50,7 +55,7 @@ class Line:
         rel = p - self.start
         s = np.clip(rel @ d, 0.0, self.length)
         foot = self.point(s)
-        lateral = np.cross(np.broadcast_to(d, p.shape), p - foot)
+        lateral = _cross2(np.broadcast_to(d, p.shape), p - foot)
         return s, lateral
 
 
@@ -87,7 +92,7 @@ class Arc:
         s = np.clip(travelled * self.radius, 0.0, self.length)
         foot = self.point(s)
         d = np.stack([np.cos(self.yaw(s)), np.sin(self.yaw(s))], axis=-1)
-        lateral = np.cross(d, p - foot)
+        lateral = _cross2(d, p - foot)
         return s, lateral
 
 
@@ -262,7 +267,7 @@ def validate_polygon(polygon: np.ndarray) -> np.ndarray:
     if area < 0:
         poly, edges = poly[::-1].copy(), None
         edges = np.roll(poly, -1, axis=0) - poly
-    turns = np.cross(edges, np.roll(edges, -1, axis=0))
+    turns = _cross2(edges, np.roll(edges, -1, axis=0))
     if np.any(turns < -1e-9):
         raise ValueError("polygon must be convex (non-convex fields are not supported)")
     winding = np.sum(np.arctan2(turns, np.sum(edges * np.roll(edges, -1, axis=0), axis=1)))
@@ -325,7 +330,7 @@ def coverage_path(
     d, n = _e(row_angle), _e(row_angle + math.pi / 2)
     across = poly @ n
     lo, hi = float(across.min()), float(across.max())
-    count = max(1, math.floor((hi - lo) / working_width + 1e-9))
+    count = max(1, math.ceil((hi - lo) / working_width - 1e-9))  # rows to cover the width
     first = lo + (hi - lo - (count - 1) * working_width) / 2
     offsets = [first + i * working_width for i in range(count)]
     intervals = [_row_interval(poly, d, n, c) for c in offsets]
