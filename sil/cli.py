@@ -7,7 +7,11 @@ import importlib
 import sys
 
 # Subcommand modules, each with `register(subparsers) -> None`; the parser it adds sets `func`.
-COMMAND_MODULES: tuple[str, ...] = ("sil.commands.fmu", "sil.commands.closed_loop")
+COMMAND_MODULES: tuple[str, ...] = (
+    "sil.commands.fmu",
+    "sil.commands.closed_loop",
+    "sil.commands.controller",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
