@@ -41,7 +41,8 @@ typedef enum {
 typedef struct {
     const char *name;
     VariableKind kind;
-    double start; /* default for parameters and inputs */
+    double start;   /* default for parameters and inputs */
+    double max_abs; /* inputs: |value| <= max_abs (declared as min/max in the XML); 0 = any */
 } VariableInfo;
 
 #define DEG (3.14159265358979323846 / 180.0)
@@ -74,9 +75,9 @@ static const VariableInfo VARIABLES[N_REALS] = {
     [VR_THETA_F] = {"theta_f", KIND_CALCULATED, 0.0},
     [VR_X_H] = {"x_h", KIND_CALCULATED, 0.0},
     [VR_Y_H] = {"y_h", KIND_CALCULATED, 0.0},
-    [VR_V_F] = {"v_f", KIND_INPUT, 0.0},
-    [VR_OMEGA1] = {"omega1", KIND_INPUT, 0.0},
-    [VR_OMEGA2] = {"omega2", KIND_INPUT, 0.0},
+    [VR_V_F] = {"v_f", KIND_INPUT, 0.0, 30.0},
+    [VR_OMEGA1] = {"omega1", KIND_INPUT, 0.0, 10.0},
+    [VR_OMEGA2] = {"omega2", KIND_INPUT, 0.0, 10.0},
     [VR_L_F] = {"L_f", KIND_PARAMETER, 0.8},
     [VR_L_R] = {"L_r", KIND_PARAMETER, 1.3},
     [VR_D1] = {"d1", KIND_PARAMETER, 0.5},

@@ -88,6 +88,9 @@ static Status check_settable(Instance *inst, const char *function, unsigned int 
     if (!isfinite(value))
         return instance_error(inst, "%s: %s must be finite (got %g), value rejected", function,
                               var->name, value);
+    if (var->max_abs > 0 && fabs(value) > var->max_abs)
+        return instance_error(inst, "%s: %s = %g is out of range [-%g, %g], value rejected",
+                              function, var->name, value, var->max_abs, var->max_abs);
     return STATUS_OK;
 }
 
@@ -127,6 +130,11 @@ Status instance_do_step(Instance *inst, double current_time, double h) {
     if (!isfinite(current_time) || !isfinite(h) || h <= 0)
         return instance_error(inst, "doStep: communication step must be finite and > 0 "
                                     "(t = %g, h = %g)", current_time, h);
+    /* a bound on the work of one call: a huge step must not hang the importer */
+    const double substep = model_substep(&inst->model);
+    if (h / substep > 1e7)
+        return instance_error(inst, "doStep: communication step %g s needs more than 1e7 "
+                                    "RK4 sub-steps of %g s; use shorter steps", h, substep);
     if (fabs(current_time - inst->time) > 1e-9 * (1.0 + fabs(inst->time)))
         return instance_error(inst, "doStep: current communication point %.17g does not match "
                                     "the FMU time %.17g", current_time, inst->time);

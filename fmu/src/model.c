@@ -155,7 +155,7 @@ static void rk4(const ModelData *m, double *x, double h) {
 
 /* The sub-step: h_max, but at most half of the shortest lag time constant, far inside RK4's
  * stability limit (h/tau < 2.78) so a fast actuator cannot make the integration diverge. */
-static double substep(const ModelData *m) {
+double model_substep(const ModelData *m) {
     double h = P(VR_H_MAX);
     const double taus[3] = {P(VR_TAU_GAMMA), P(VR_TAU_PHI), P(VR_TAU_V)};
     for (int i = 0; i < 3; i++) {
@@ -165,7 +165,7 @@ static double substep(const ModelData *m) {
 }
 
 int model_do_step(ModelData *m, double h) {
-    const double h_max = substep(m);
+    const double h_max = model_substep(m);
     double x[N_STATES];
     model_get_states(m, x);
     double remaining = h;

@@ -22,6 +22,9 @@ void model_initialize(ModelData *m);
 /* Recomputes derivatives and derived outputs from states and inputs. */
 void model_update(ModelData *m);
 
+/* The RK4 sub-step used: h_max, or less when a lag time constant needs it. */
+double model_substep(const ModelData *m);
+
 /* Integrates the states over h seconds with RK4 sub-steps of at most h_max.
  * Returns 0 (state unchanged) if the result would not be finite, else 1. */
 int model_do_step(ModelData *m, double h);

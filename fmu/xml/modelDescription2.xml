@@ -108,13 +108,13 @@
       <Real unit="m"/>
     </ScalarVariable>
     <ScalarVariable name="v_f" valueReference="27" description="front axle speed command (forward positive)" causality="input" variability="continuous">
-      <Real unit="m/s" start="0"/>
+      <Real unit="m/s" min="-30" max="30" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="omega1" valueReference="28" description="articulation rate command (d gamma/dt)" causality="input" variability="continuous">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" min="-10" max="10" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="omega2" valueReference="29" description="steering rate command (d phi/dt)" causality="input" variability="continuous">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" min="-10" max="10" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="L_f" valueReference="30" description="articulation joint to front axle" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0.8"/>

@@ -34,9 +34,9 @@
     <Float64 name="theta_f" valueReference="24" description="front-block yaw theta_r + gamma" causality="output" variability="continuous" initial="calculated" unit="rad"/>
     <Float64 name="x_h" valueReference="25" description="hitch point, x" causality="output" variability="continuous" initial="calculated" unit="m"/>
     <Float64 name="y_h" valueReference="26" description="hitch point, y" causality="output" variability="continuous" initial="calculated" unit="m"/>
-    <Float64 name="v_f" valueReference="27" description="front axle speed command (forward positive)" causality="input" variability="continuous" unit="m/s" start="0"/>
-    <Float64 name="omega1" valueReference="28" description="articulation rate command (d gamma/dt)" causality="input" variability="continuous" unit="rad/s" start="0"/>
-    <Float64 name="omega2" valueReference="29" description="steering rate command (d phi/dt)" causality="input" variability="continuous" unit="rad/s" start="0"/>
+    <Float64 name="v_f" valueReference="27" description="front axle speed command (forward positive)" causality="input" variability="continuous" unit="m/s" min="-30" max="30" start="0"/>
+    <Float64 name="omega1" valueReference="28" description="articulation rate command (d gamma/dt)" causality="input" variability="continuous" unit="rad/s" min="-10" max="10" start="0"/>
+    <Float64 name="omega2" valueReference="29" description="steering rate command (d phi/dt)" causality="input" variability="continuous" unit="rad/s" min="-10" max="10" start="0"/>
     <Float64 name="L_f" valueReference="30" description="articulation joint to front axle" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.8"/>
     <Float64 name="L_r" valueReference="31" description="rear axle to articulation joint" causality="parameter" variability="fixed" initial="exact" unit="m" start="1.3"/>
     <Float64 name="d1" valueReference="32" description="rear axle to hitch point (behind the rear axle)" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.5"/>

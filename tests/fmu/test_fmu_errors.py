@@ -1,0 +1,345 @@
+"""Every bad-input path through the FMI API: an FMI error, a logged message, nothing lost."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (
+    FMU2Model,
+    FMU2Slave,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2EventInfo,
+)
+from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
+
+from sil.fmu_locator import fmu_path
+from sil.fmu_plant import FmuError, FmuPlant
+
+NAN, INF = math.nan, math.inf
+
+
+class Logged(list):
+    def last(self) -> str:
+        return self[-1] if self else ""
+
+
+def fmi2_callbacks(log: Logged) -> fmi2CallbackFunctions:
+    def logger(_env, _name, status, _category, message) -> None:
+        log.append(f"{status}:{message.decode()}")
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    return callbacks
+
+
+class Fmi2:
+    """A raw FMI 2 instance (CS or ME) and the messages it logged."""
+
+    def __init__(self, path: Path, kind: type = FMU2Slave) -> None:
+        md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.dir = extract(str(path))
+        self.fmu = kind(guid=md.guid, unzipDirectory=self.dir,
+                        modelIdentifier=md.coSimulation.modelIdentifier)
+        self.log = Logged()
+        self.fmu.instantiate(callbacks=fmi2_callbacks(self.log))
+
+    def init(self, **params: float) -> None:
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**params)
+        self.fmu.exitInitializationMode()
+
+    def set(self, **values: float) -> None:
+        if values:
+            self.fmu.setReal([self.vr[n] for n in values], list(values.values()))
+
+    def get(self, *names: str) -> list[float]:
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def expect_error(self, call, *fragments: str) -> None:
+        with pytest.raises(Exception, match="error"):
+            call()
+        for fragment in fragments:
+            assert fragment in self.log.last(), self.log.last()
+        assert self.log.last().startswith("3:")  # logged with status fmi2Error
+
+    def close(self) -> None:
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+@pytest.fixture
+def cs() -> Iterator[Fmi2]:
+    fmu = Fmi2(fmu_path(2))
+    yield fmu
+    fmu.close()
+
+
+@pytest.fixture
+def me() -> Iterator[Fmi2]:
+    fmu = Fmi2(fmu_path(2), FMU2Model)
+    yield fmu
+    fmu.close()
+
+
+# ------------------------------------------------------------------ call sequence
+
+
+def test_do_step_before_initialization(cs: Fmi2) -> None:
+    cs.expect_error(lambda: cs.fmu.doStep(0.0, 0.1), "fmi2DoStep", "instantiated")
+
+
+def test_exit_initialization_without_enter(cs: Fmi2) -> None:
+    cs.expect_error(cs.fmu.exitInitializationMode, "fmi2ExitInitializationMode")
+
+
+def test_enter_initialization_twice(cs: Fmi2) -> None:
+    cs.fmu.enterInitializationMode()
+    cs.expect_error(cs.fmu.enterInitializationMode, "initialization mode")
+
+
+def test_parameter_after_initialization(cs: Fmi2) -> None:
+    cs.init()
+    cs.expect_error(lambda: cs.set(d2=2.0), "d2", "before initialization")
+    assert cs.get("d2") == [1.3]
+
+
+def test_set_an_output(cs: Fmi2) -> None:
+    cs.init()
+    cs.expect_error(lambda: cs.set(x_t=5.0), "x_t is not settable")
+
+
+def test_unknown_value_reference(cs: Fmi2) -> None:
+    cs.init()
+    cs.expect_error(lambda: cs.fmu.getReal([999]), "unknown value reference 999")
+    cs.expect_error(lambda: cs.fmu.setReal([999], [1.0]), "unknown value reference 999")
+    cs.expect_error(lambda: cs.fmu.getInteger([1]), "unknown value reference")
+
+
+def test_after_terminate(cs: Fmi2) -> None:
+    cs.init()
+    cs.fmu.terminate()
+    cs.expect_error(lambda: cs.fmu.doStep(0.0, 0.1), "terminated")
+    cs.expect_error(lambda: cs.set(v_f=1.0), "terminated")
+    cs.expect_error(cs.fmu.terminate, "terminated")
+
+
+def test_do_step_at_the_wrong_time(cs: Fmi2) -> None:
+    cs.init()
+    cs.expect_error(lambda: cs.fmu.doStep(5.0, 0.1), "does not match")
+
+
+@pytest.mark.parametrize("h", [0.0, -0.1, NAN, INF])
+def test_bad_step_size(cs: Fmi2, h: float) -> None:
+    cs.init()
+    cs.expect_error(lambda: cs.fmu.doStep(0.0, h), "communication step")
+    cs.fmu.doStep(0.0, 0.1)  # the instance carries on
+
+
+def test_model_exchange_calls_in_co_simulation_are_refused(cs: Fmi2) -> None:
+    cs.init()
+    state = (ctypes.c_double * 9)()
+    set_states = cs.fmu.dll.fmi2SetContinuousStates
+    set_states.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double), ctypes.c_size_t]
+    assert set_states(cs.fmu.component, state, 9) == 3  # fmi2Error
+    assert "fmi2SetContinuousStates must not be called in step mode" in cs.log.last()
+
+
+def test_wrong_guid_is_refused() -> None:
+    path = fmu_path(2)
+    md = read_model_description(str(path))
+    unzipped = extract(str(path))
+    try:
+        fmu = FMU2Slave(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=unzipped,
+                        modelIdentifier=md.coSimulation.modelIdentifier)
+        log = Logged()
+        with pytest.raises(Exception, match="instantiate"):
+            fmu.instantiate(callbacks=fmi2_callbacks(log))
+        assert "GUID" in log.last()
+        fmu.freeLibrary()
+    finally:
+        shutil.rmtree(unzipped, ignore_errors=True)
+
+
+# ------------------------------------------------------------------ invalid parameters
+
+BAD_PARAMETERS = [
+    ({"d2": 0.0}, "d2 must be > 0"),
+    ({"d2": -1.3}, "d2 must be > 0"),
+    ({"L_r": 0.2, "L_f": 0.8, "gamma_max": 2.0}, "L_r + L_f*cos(gamma_max)"),
+    ({"L_r": 0.0, "gamma_max": math.pi / 2 + 0.01}, "L_r + L_f*cos(gamma_max)"),
+    ({"gamma_max": 0.0}, "gamma_max"),
+    ({"phi_max": 2.0}, "phi_max"),
+    ({"gamma0": 1.2}, "gamma0"),
+    ({"phi0": -1.1}, "phi0"),
+    ({"L_f": -0.1}, "L_f"),
+    ({"d1": -0.5}, "d1"),
+    ({"tau_v": -1.0}, "tau_v"),
+    ({"h_max": 0.0}, "h_max"),
+]
+
+
+@pytest.mark.parametrize(("params", "fragment"), BAD_PARAMETERS)
+def test_invalid_parameters_fail_initialization(cs: Fmi2, params: dict, fragment: str) -> None:
+    cs.fmu.setupExperiment(startTime=0.0)
+    cs.fmu.enterInitializationMode()
+    cs.set(**params)
+    cs.expect_error(cs.fmu.exitInitializationMode, "invalid parameters", fragment)
+    cs.expect_error(lambda: cs.fmu.doStep(0.0, 0.1), "initialization mode")  # never steps
+    defaults = {n: float(v) for n, v in zip(params, cs.get(*params), strict=True)}
+    assert defaults == params
+
+
+@pytest.mark.parametrize("value", [NAN, INF, -INF])
+def test_non_finite_parameter_is_rejected_when_set(cs: Fmi2, value: float) -> None:
+    cs.fmu.enterInitializationMode()
+    cs.expect_error(lambda: cs.set(L_f=value), "L_f must be finite")
+    assert cs.get("L_f") == [0.8]
+
+
+# ------------------------------------------------------------------ non-finite inputs
+
+
+@pytest.mark.parametrize("value", [NAN, INF, -INF])
+@pytest.mark.parametrize("name", ["v_f", "omega1", "omega2"])
+def test_non_finite_input_is_rejected_and_nothing_is_lost(cs: Fmi2, name: str,
+                                                          value: float) -> None:
+    cs.init()
+    cs.set(v_f=1.0, omega1=0.1, omega2=-0.1)
+    cs.expect_error(lambda: cs.fmu.setReal([cs.vr["v_f"], cs.vr[name]], [2.0, value]),
+                    name, "must be finite")
+    assert cs.get("v_f", "omega1", "omega2") == [1.0, 0.1, -0.1]  # all or nothing
+    cs.fmu.doStep(0.0, 1.0)
+    outputs = cs.get("x_t", "y_t", "theta_r", "gamma", "beta", "phi", "x_f", "y_f")
+    assert np.all(np.isfinite(outputs))
+    assert outputs[3] == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize(("name", "value"), [("v_f", 30.5), ("omega1", -10.5), ("omega2", 1e300)])
+def test_out_of_range_input_is_rejected(cs: Fmi2, name: str, value: float) -> None:
+    cs.init()
+    cs.expect_error(lambda: cs.set(**{name: value}), name, "out of range")
+    assert cs.get(name) == [0.0]
+
+
+def test_a_step_too_long_to_compute_is_rejected(cs: Fmi2) -> None:
+    cs.init()
+    cs.set(v_f=1.0)
+    cs.expect_error(lambda: cs.fmu.doStep(0.0, 1e9), "sub-steps")
+    cs.fmu.doStep(0.0, 1.0)
+    assert cs.get("x_t") == [pytest.approx(1.0)]
+
+
+def test_model_exchange_rejects_non_finite_states_and_wrong_sizes(me: Fmi2) -> None:
+    me.init()
+    me.fmu.enterContinuousTimeMode()
+    good = (ctypes.c_double * 9)(*([0.0] * 9))
+    bad = (ctypes.c_double * 9)(*([0.0] * 8 + [NAN]))
+    me.expect_error(lambda: me.fmu.fmi2SetContinuousStates(me.fmu.component, bad, 9),
+                    "not finite")
+    me.expect_error(lambda: me.fmu.fmi2SetContinuousStates(me.fmu.component, good, 6),
+                    "expected 9 states")
+    me.expect_error(lambda: me.fmu.fmi2SetTime(me.fmu.component, NAN), "finite")
+    derivatives = (ctypes.c_double * 9)()
+    me.fmu.fmi2GetDerivatives(me.fmu.component, derivatives, 9)
+    assert np.all(np.isfinite(list(derivatives)))
+    info = fmi2EventInfo()
+    me.expect_error(lambda: me.fmu.fmi2NewDiscreteStates(me.fmu.component, ctypes.byref(info)),
+                    "continuous-time mode")
+
+
+# ------------------------------------------------------------------ FMI 3
+
+
+class Fmi3:
+    def __init__(self) -> None:
+        path = fmu_path(3)
+        md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.dir = extract(str(path))
+        self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=md.coSimulation.modelIdentifier)
+        self.log = Logged()
+
+        def logger(_env, status, _category, message) -> None:
+            self.log.append(f"{status}:{message.decode()}")
+
+        self._logger = fmi3LogMessageCallback(logger)
+        self.fmu.instantiate(logMessage=self._logger)
+
+    def close(self) -> None:
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+@pytest.fixture
+def cs3() -> Iterator[Fmi3]:
+    fmu = Fmi3()
+    yield fmu
+    fmu.close()
+
+
+def test_fmi3_call_sequence_parameters_and_inputs(cs3: Fmi3) -> None:
+    fmu, vr = cs3.fmu, cs3.vr
+    with pytest.raises(Exception, match="error"):
+        fmu.doStep(0.0, 0.1)
+    assert "fmi3DoStep must not be called in instantiated" in cs3.log[-1]
+    fmu.enterInitializationMode()
+    fmu.setFloat64([vr["d2"]], [-1.0])
+    with pytest.raises(Exception, match="error"):
+        fmu.exitInitializationMode()
+    assert "d2 must be > 0" in cs3.log[-1]
+    fmu.setFloat64([vr["d2"]], [1.3])
+    fmu.exitInitializationMode()
+    with pytest.raises(Exception, match="error"):
+        fmu.setFloat64([vr["omega1"]], [NAN])
+    assert "omega1 must be finite" in cs3.log[-1]
+    fmu.setFloat64([vr["v_f"]], [1.0])
+    fmu.doStep(0.0, 1.0)
+    assert fmu.getFloat64([vr["x_t"]]) == [pytest.approx(1.0)]
+    with pytest.raises(Exception, match="error"):
+        fmu.getInt32([vr["x_t"]])
+    assert "not supported" in cs3.log[-1]
+
+
+# ------------------------------------------------------------------ the Python wrapper
+
+
+def test_fmu_plant_reports_the_fmu_message() -> None:
+    with pytest.raises(FmuError, match="d2 must be > 0"):
+        FmuPlant(params={"d2": 0.0})
+    with FmuPlant() as plant:
+        plant.set_inputs(1.0, 0.0, 0.0)
+        with pytest.raises(FmuError, match="omega2 must be finite"):
+            plant.set_inputs(1.0, 0.0, NAN)
+        with pytest.raises(FmuError, match="communication step"):
+            plant.do_step(-1.0)
+        plant.do_step(1.0)  # the last good inputs were kept
+        assert plant.time == 1.0
+        assert plant.state()[0] == pytest.approx(1.0)
+        with pytest.raises(ValueError, match="unknown FMU parameter"):
+            plant.reset(params={"wheelbase": 2.0})
+        with pytest.raises(ValueError, match="unknown initial state"):
+            plant.reset(initial={"theta_t": 2.0})
+    with pytest.raises(FmuError, match="closed"):
+        plant.do_step(0.1)
+
+
+def test_fmu_path_says_how_to_build(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import sil.fmu_locator as locator
+
+    monkeypatch.setenv(locator.ENV_VAR, str(tmp_path))
+    monkeypatch.setattr(locator, "BUILD_DIR", tmp_path / "nothing")
+    with pytest.raises(FileNotFoundError, match="make fmu"):
+        locator.fmu_path(2)
+    with pytest.raises(ValueError, match="fmi_version"):
+        locator.fmu_path(1)
