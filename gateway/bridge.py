@@ -1,0 +1,284 @@
+"""The gateway process: Zenoh commands -> CAN frames, CAN ArticulatedState -> Zenoh ecu/status.
+
+Threads: one forwarder per Zenoh channel handler and one CAN reader feed a single event queue; one
+core thread owns GatewayCore and the bus writes, so the logic is single-threaded (deterministic
+under the lockstep clock) and no Zenoh callback ever blocks. In real time the core thread is also
+the cyclic sender: when it dies the bus goes silent (no kernel-side periodic send).
+
+Clocks: `realtime` uses the wall clock (seconds since start); `lockstep` uses sim time, the
+largest `t` seen on plant/state and nmpc/cmd, so timeouts run in sim time."""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import can
+import zenoh
+
+from contract import (
+    Command,
+    ContractError,
+    EcuStatus,
+    KeySpace,
+    PlantState,
+    decode,
+    encode,
+    loopback,
+)
+from contract import encoding as contract_encoding
+from gateway.ack import GatewayAck, ack_key
+from gateway.bus import BusConfig, open_bus
+from gateway.core import CoreConfig, Emission, GatewayCore
+
+log = logging.getLogger(__name__)
+ClockMode = Literal["realtime", "lockstep"]
+PENDING_ALIVE_S = 0.5  # a command may precede its liveliness sample on another channel
+READ_TIMEOUT_S = 0.05
+
+
+@dataclass(frozen=True)
+class GatewayConfig:
+    keys: KeySpace = field(default_factory=KeySpace)
+    zenoh_config: str = field(default_factory=lambda: loopback(None))  # JSON5 text
+    bus: BusConfig = field(default_factory=BusConfig)
+    clock: ClockMode = "lockstep"
+    core: CoreConfig = field(default_factory=CoreConfig)
+
+    def __post_init__(self) -> None:
+        if self.clock not in ("realtime", "lockstep"):
+            raise ValueError(f"clock must be 'realtime' or 'lockstep', got {self.clock!r}")
+
+
+@dataclass(frozen=True)
+class _Event:
+    kind: str  # cmd | state | alive | can | stop
+    value: Any = None
+    wall: float = 0.0
+
+
+class Gateway:
+    """Start with `start()` (or `with Gateway(...)`), stop with `stop()`. `bus` may be injected
+    (e.g. a fault-injecting wrapper); then the caller owns it and closes it."""
+
+    def __init__(self, config: GatewayConfig, bus: can.BusABC | None = None) -> None:
+        self.config = config
+        self.core = GatewayCore(config.core)
+        self._own_bus = bus is None
+        self._bus = bus
+        self._events: queue.Queue[_Event] = queue.Queue()
+        self._threads: list[threading.Thread] = []
+        self._stopping = threading.Event()
+        self._session: zenoh.Session | None = None
+        self._subscribers: list[Any] = []
+        self._declared: list[Any] = []
+        self._t0 = time.monotonic()
+        self._sim_now = 0.0
+        self._pending: _Event | None = None
+        self._acked_seq: int | None = None
+
+    # ---- lifecycle --------------------------------------------------------------------------
+    def __enter__(self) -> Gateway:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def start(self) -> None:
+        if self._bus is None:
+            self._bus = open_bus(self.config.bus, [self.core.codec.state.frame_id])
+        self._session = zenoh.open(zenoh.Config.from_json5(self.config.zenoh_config))
+        keys = self.config.keys
+        self._publishers = {
+            "status": self._publisher(keys.ecu_status, contract_encoding(EcuStatus)),
+            "ack": self._publisher(ack_key(keys), contract_encoding(GatewayAck)),
+        }
+        self._subscribe(self._session.declare_subscriber(keys.nmpc_cmd), "cmd")
+        if self.config.clock == "lockstep":
+            self._subscribe(self._session.declare_subscriber(keys.plant_state), "state")
+        liveliness = self._session.liveliness()
+        self._subscribe(
+            liveliness.declare_subscriber(keys.alive("controller"), history=True), "alive"
+        )
+        self._declared.append(liveliness.declare_token(keys.alive("gateway")))
+        self._spawn(self._read_can, "gateway-can-rx")
+        self._spawn(self._run, "gateway-core")
+
+    def stop(self) -> None:
+        if self._stopping.is_set():
+            return
+        self._stopping.set()
+        self._events.put(_Event("stop"))
+        for sub in self._subscribers:
+            sub.undeclare()  # ends the forwarders' iteration
+        for thread in self._threads:
+            thread.join(timeout=5.0)
+        for item in self._declared:
+            item.undeclare()
+        if self._session is not None:
+            self._session.close()
+        if self._own_bus and self._bus is not None:
+            self._bus.shutdown()
+
+    def stats(self) -> dict[str, int]:
+        return self.core.counts.as_dict()
+
+    # ---- wiring -----------------------------------------------------------------------------
+    def _publisher(self, key: str, encoding: str) -> zenoh.Publisher:
+        assert self._session is not None
+        publisher = self._session.declare_publisher(
+            key,
+            encoding=zenoh.Encoding(encoding),
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=zenoh.Priority.REAL_TIME,
+            express=True,
+        )
+        self._declared.append(publisher)
+        return publisher
+
+    def _subscribe(self, subscriber: Any, kind: str) -> None:
+        self._subscribers.append(subscriber)
+        self._spawn(lambda: self._forward(subscriber, kind), f"gateway-{kind}")
+
+    def _spawn(self, target: Callable[[], None], name: str) -> None:
+        thread = threading.Thread(target=target, name=name, daemon=True)
+        self._threads.append(thread)
+        thread.start()
+
+    def _forward(self, subscriber: Iterable[zenoh.Sample], kind: str) -> None:
+        for sample in subscriber:
+            if kind == "alive":
+                value: Any = sample.kind == zenoh.SampleKind.PUT
+            else:
+                value = sample.payload.to_bytes()
+            self._events.put(_Event(kind, value, time.monotonic()))
+
+    def _read_can(self) -> None:
+        assert self._bus is not None
+        while not self._stopping.is_set():
+            try:
+                msg = self._bus.recv(timeout=READ_TIMEOUT_S)
+            except (can.CanError, OSError, ValueError) as exc:
+                log.error("gateway: CAN receive failed: %s", exc)
+                time.sleep(READ_TIMEOUT_S)
+                continue
+            if msg is not None:
+                self._events.put(_Event("can", msg, time.monotonic()))
+
+    # ---- the core thread --------------------------------------------------------------------
+    def _run(self) -> None:
+        cycle = self.config.core.cmd_cycle_s
+        next_cycle = self._wall()
+        while True:
+            timeout = max(0.0, next_cycle - self._wall()) if self._realtime else None
+            try:
+                event = self._events.get(timeout=timeout)
+            except queue.Empty:
+                event = None
+            if event is not None and event.kind == "stop":
+                self._send(self.core.shutdown(self._now()))
+                return
+            if self._realtime and self._wall() >= next_cycle:
+                next_cycle = self._on_cycle(next_cycle, cycle)
+            if event is not None:
+                self._handle(event)
+
+    def _on_cycle(self, scheduled: float, cycle: float) -> float:
+        now = self._wall()
+        if now - scheduled > 0.5 * cycle:
+            self.core.counts.deadline_misses += 1
+        self._send(self.core.cycle(now))
+        scheduled += cycle
+        return scheduled if scheduled > now else now + cycle
+
+    def _handle(self, event: _Event) -> None:
+        if event.kind == "cmd":
+            self._on_command(event)
+        elif event.kind == "state":
+            self._on_state(event.value)
+        elif event.kind == "alive":
+            self._on_alive(event.value)
+        elif event.kind == "can":
+            status = self.core.on_frame(self._now(), event.value)
+            if status is not None:
+                self._publishers["status"].put(encode(status))
+
+    def _on_command(self, event: _Event) -> None:
+        try:
+            command = decode(event.value, Command)
+        except ContractError as exc:
+            self.core.counts.commands_rejected += 1
+            self.core.last_error = str(exc)
+            log.warning("gateway: rejected nmpc/cmd payload: %s", exc)
+            return
+        if not self.core.watch.alive:
+            if self._pending is not None:
+                self._refuse_pending()
+            self._pending = _Event("cmd", command, event.wall)  # liveliness may be in flight
+            return
+        self._command(command)
+
+    def _command(self, command: Command) -> None:
+        lockstep = not self._realtime
+        emission = self.core.on_command(self._now(), command, lockstep=lockstep)
+        if lockstep:
+            self._sim_now = max(self._sim_now, command.t)
+        self._send(emission)
+
+    def _on_state(self, payload: bytes) -> None:
+        try:
+            state = decode(payload, PlantState)
+        except ContractError as exc:
+            log.warning("gateway: ignored plant/state payload: %s", exc)
+            return
+        self._sim_now = max(self._sim_now, state.t)
+        self._send(self.core.on_tick(self._sim_now))
+
+    def _on_alive(self, alive: bool) -> None:
+        self._send(self.core.set_alive(self._now(), alive))
+        pending, self._pending = self._pending, None
+        if alive and pending is not None and time.monotonic() - pending.wall <= PENDING_ALIVE_S:
+            self._command(pending.value)
+        elif pending is not None:
+            self._pending = pending
+            self._refuse_pending()
+
+    def _refuse_pending(self) -> None:
+        self._pending = None
+        self.core.counts.commands_received += 1
+        self.core.counts.commands_rejected += 1
+        self.core.last_error = "command without the controller's liveliness token"
+
+    def _send(self, emission: Emission) -> None:
+        assert self._bus is not None
+        for msg in emission.messages:
+            try:
+                self._bus.send(msg, timeout=0.01)
+                self.core.counts.frames_sent += 1
+            except can.CanError as exc:
+                self.core.counts.send_errors += 1
+                self.core.last_error = f"CAN send failed: {exc}"
+        seq = emission.command_seq
+        if seq is not None and seq != self._acked_seq and emission.cmd_counter is not None:
+            self._acked_seq = seq
+            command = self.core.watch.latest
+            t = command.t if command is not None else 0.0
+            ack = GatewayAck(seq, t, emission.cmd_counter, emission.clamped, self.stats())
+            self._publishers["ack"].put(encode(ack))
+
+    # ---- clocks -----------------------------------------------------------------------------
+    @property
+    def _realtime(self) -> bool:
+        return self.config.clock == "realtime"
+
+    def _wall(self) -> float:
+        return time.monotonic() - self._t0
+
+    def _now(self) -> float:
+        return self._wall() if self._realtime else self._sim_now

@@ -1,0 +1,228 @@
+"""The gateway's logic without I/O: commands and ECU frames in, CAN frames and status out.
+
+Single-threaded and clock-agnostic: every call passes `now` (sim time in lockstep, wall time in
+real time), so the same code runs deterministically under a sim clock and in a cyclic thread.
+
+- A command for state k is accepted only while the controller's liveliness token exists, if it is
+  newer than the last and (lockstep) not older than the timeout.
+- ArticulatedCmd carries the latest command while the stream is fresh, after the engage sequence;
+  otherwise "off" frames: zero rates, v_f = 0, with the stop reason. Never silence.
+- In lockstep `on_command` puts the command's frames out at once (the whole off->armed->engaged
+  handshake in one burst when (re)engaging), `on_tick` sends "off" frames once the stream is stale.
+  In real time `cycle` sends what is due; a command only updates what the next cycle sends."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import can
+
+from contract import Command, EcuStatus
+from gateway.codec import CanCodec
+from gateway.curvature import Geometry, front_axle_curvature
+from gateway.engage import EngageSequencer
+from gateway.frames import (
+    ArticulatedCmd,
+    ArticulatedState,
+    Encoded,
+    GuidanceCommand,
+    Heartbeat,
+    Rejected,
+    SpeedCommand,
+)
+from gateway.schedule import Schedule
+from gateway.watch import CommandWatch
+
+HEARTBEAT_INITIAL = 251
+HEARTBEAT_WRAP = 251  # sequence runs 0..250
+
+
+@dataclass(frozen=True)
+class CoreConfig:
+    command_timeout_s: float = 0.2
+    cmd_cycle_s: float = 0.05  # ArticulatedCmd in real time (DBC range 20-100 ms)
+    iso_cycle_s: float = 0.1  # GSC, MSSC, heartbeat
+    speed_limit: float = 2.5  # m/s, MSSC SpeedLimit
+    auto_reengage: bool = True  # re-run the handshake when the ECU reports a fault
+    reengage_holdoff_s: float = 0.25  # ignore fault reports this long after engaging (in flight)
+    geometry: Geometry = field(default_factory=Geometry)
+
+
+@dataclass
+class LinkCounts:
+    frames_sent: int = 0
+    frames_received: int = 0
+    frames_rejected: int = 0
+    commands_received: int = 0
+    commands_rejected: int = 0
+    clamped: int = 0  # commands with at least one value limited to the physical range
+    off_frames: int = 0
+    deadline_misses: int = 0  # real time: late cycles; lockstep: commands after their step
+    send_errors: int = 0
+    reengages: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(vars(self))
+
+
+@dataclass(frozen=True)
+class Emission:
+    """Frames to put on the bus now, and which command (if any) they carry."""
+
+    messages: tuple[can.Message, ...]
+    command_seq: int | None = None
+    cmd_counter: int | None = None  # alive counter of the last ArticulatedCmd among them
+    clamped: tuple[str, ...] = ()
+
+
+class GatewayCore:
+    def __init__(self, config: CoreConfig | None = None, codec: CanCodec | None = None) -> None:
+        self.config = config or CoreConfig()
+        self.codec = codec or CanCodec()
+        self.counts = LinkCounts()
+        self.watch = CommandWatch(self.config.command_timeout_s)
+        self.sequencer = EngageSequencer()
+        self.ecu: ArticulatedState | None = None
+        self.last_error = ""
+        iso = self.config.iso_cycle_s
+        self._schedule = Schedule({"gsc": iso, "mssc": iso, "heartbeat": iso})
+        self._counter = 0
+        self._heartbeat = HEARTBEAT_INITIAL
+        self._curvature = 0.0
+        self._sent_seq: int | None = None
+        self._status_seq = 0
+        self._shutting_down = False
+
+    # ---- events -----------------------------------------------------------------------------
+    def set_alive(self, now: float, alive: bool) -> Emission:
+        """The controller's liveliness token appeared or vanished; on loss, "off" at once."""
+        was_alive = self.watch.alive
+        self.watch.set_alive(alive)
+        if was_alive and not alive:
+            return self._emit(now, burst=False, with_iso=False)
+        return Emission(())
+
+    def on_command(self, now: float, command: Command, *, lockstep: bool) -> Emission:
+        """`now`: wall time in real time; in lockstep the latest plant time seen (or 0)."""
+        self.counts.commands_received += 1
+        if lockstep and command.t < now - self.config.command_timeout_s:
+            return self._refuse(f"stale command seq {command.seq} for t={command.t} at {now}")
+        if lockstep and command.t < now - 1e-9:
+            self.counts.deadline_misses += 1  # the plant already moved on to a later step
+        reason = self.watch.accept(command.t if lockstep else now, command)
+        if reason:
+            return self._refuse(reason)
+        if not lockstep:
+            return Emission(())
+        return self._emit(max(now, command.t), burst=True, with_iso=True)
+
+    def on_tick(self, now: float) -> Emission:
+        """Lockstep: the sim clock advanced to `now`; keep "off" frames flowing if stale."""
+        if self.watch.fresh(now):
+            return Emission(())
+        return self._emit(now, burst=False, with_iso=True)
+
+    def cycle(self, now: float) -> Emission:
+        """Real time: one ArticulatedCmd cycle (and the ISO frames when due)."""
+        return self._emit(now, burst=False, with_iso=True)
+
+    def shutdown(self, now: float) -> Emission:
+        """The last frames before the gateway stops: "off" (reason none), so the ECU disengages
+        at once instead of by its timeout."""
+        self._shutting_down = True
+        self.watch.set_alive(False)
+        return self._emit(now, burst=False, with_iso=True)
+
+    def on_frame(self, now: float, msg: can.Message) -> EcuStatus | None:
+        """A frame read from the bus; ArticulatedState becomes the EcuStatus to publish."""
+        self.counts.frames_received += 1
+        frame = self.codec.decode(msg)
+        if isinstance(frame, Rejected):
+            self.counts.frames_rejected += 1
+            self.last_error = frame.reason
+            return None
+        if not isinstance(frame, ArticulatedState):
+            return None
+        self.ecu = frame
+        self._maybe_reengage(now, frame)
+        self._status_seq += 1
+        return EcuStatus(
+            seq=self._status_seq,
+            t=max(0.0, now),
+            state=frame.state,
+            exit_code=frame.exit_code,
+            gamma=frame.gamma,
+            phi=frame.phi,
+            v_f=frame.v_f,
+            frames_ok=self.counts.frames_received - self.counts.frames_rejected,
+            frames_rejected=self.counts.frames_rejected,
+        )
+
+    # ---- frames -----------------------------------------------------------------------------
+    def _emit(self, now: float, *, burst: bool, with_iso: bool) -> Emission:
+        fresh = self.watch.fresh(now)
+        command = self.watch.latest if fresh else None
+        messages: list[can.Message] = []
+        clamped: tuple[str, ...] = ()
+        while True:
+            mode = self.sequencer.next_mode(now, fresh)
+            encoded = self._articulated(mode, command)
+            messages.append(encoded.message)
+            clamped = encoded.clamped
+            if not burst or not fresh or mode == "engaged":
+                break
+        if with_iso:
+            messages.extend(self._iso_frames(now, mode, command))
+        carried = command.seq if command is not None and mode == "engaged" else None
+        if clamped and carried is not None and carried != self._sent_seq:
+            self.counts.clamped += 1
+        self._sent_seq = carried if carried is not None else self._sent_seq
+        return Emission(tuple(messages), carried, (self._counter - 1) % 16, clamped)
+
+    def _articulated(self, mode: str, command: Command | None) -> Encoded:
+        if mode == "engaged" and command is not None:
+            v_f, omega1, omega2 = command.u
+            frame = ArticulatedCmd("engaged", v_f, omega1, omega2, counter=self._counter)
+        else:
+            stopping = mode == "armed" or self._shutting_down
+            reason = "none" if stopping else self.watch.stop_reason()
+            frame = ArticulatedCmd(mode, 0.0, 0.0, 0.0, reason, counter=self._counter)
+            self.counts.off_frames += mode == "off"
+        self._counter = (self._counter + 1) % 16
+        return self.codec.encode(frame)
+
+    def _iso_frames(self, now: float, mode: str, command: Command | None) -> list[can.Message]:
+        engaged = mode == "engaged" and command is not None
+        v_f, omega1, omega2 = command.u if engaged and command is not None else (0.0, 0.0, 0.0)
+        frames = []
+        for name in self._schedule.take_due(now):
+            if name == "gsc":
+                frames.append(GuidanceCommand(self._update_curvature(v_f, omega1, omega2), engaged))
+            elif name == "mssc":
+                direction = "reverse" if v_f < 0 else "forward"
+                frames.append(SpeedCommand(abs(v_f), self.config.speed_limit, direction))
+            else:
+                frames.append(Heartbeat(self._heartbeat))
+                self._heartbeat = (self._heartbeat + 1) % HEARTBEAT_WRAP
+        return [self.codec.encode(f).message for f in frames]
+
+    def _update_curvature(self, v_f: float, omega1: float, omega2: float) -> float:
+        gamma, phi = (self.ecu.gamma, self.ecu.phi) if self.ecu is not None else (0.0, 0.0)
+        kappa = front_axle_curvature(v_f, omega1, omega2, gamma, phi, self.config.geometry)
+        if kappa is not None:
+            self._curvature = kappa
+        return self._curvature
+
+    # ---- helpers ----------------------------------------------------------------------------
+    def _refuse(self, reason: str) -> Emission:
+        self.counts.commands_rejected += 1
+        self.last_error = reason
+        return Emission(())
+
+    def _maybe_reengage(self, now: float, frame: ArticulatedState) -> None:
+        since = self.sequencer.engaged_since
+        if not self.config.auto_reengage or frame.state != "fault" or since is None:
+            return
+        if now - since >= self.config.reengage_holdoff_s:
+            self.sequencer.restart()
+            self.counts.reengages += 1

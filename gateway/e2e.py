@@ -1,0 +1,44 @@
+"""AUTOSAR E2E profile 2 pieces: the CRC-8 (via cantools) and the alive-counter check of a receiver.
+
+Profile 2 uses a DataIDList of 16 entries indexed by the counter; this project uses one data ID per
+frame for all 16 entries (the DBC attribute E2E_DataID), which profile 2 permits."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from cantools.autosar.end_to_end import compute_profile2_crc
+
+COUNTER_MODULO = 16
+CounterVerdict = Literal["first", "ok", "repeated", "jump"]
+
+
+def profile2_crc(payload: bytes, data_id: int) -> int:
+    """CRC-8 (AUTOSAR, 0x2F) over bytes 1..n-1 and the data ID; byte 0 is the CRC's own place."""
+    crc = compute_profile2_crc(payload, data_id)
+    if crc is None:  # only for payloads shorter than 2 bytes, which no DBC frame has
+        raise ValueError("E2E profile 2 needs at least 2 bytes")
+    return crc
+
+
+class CounterCheck:
+    """Receiver side of the alive counter: a step of 1..max_delta is fine (max_delta-1 frames lost),
+    0 is a repeated frame, anything else a jump. `resync()` forgets the reference (after a fault)."""
+
+    def __init__(self, max_delta: int = 2) -> None:
+        if not 1 <= max_delta < COUNTER_MODULO:
+            raise ValueError(f"max_delta must be in 1..{COUNTER_MODULO - 1}, got {max_delta}")
+        self.max_delta = max_delta
+        self._last: int | None = None
+
+    def check(self, counter: int) -> CounterVerdict:
+        last, self._last = self._last, counter
+        if last is None:
+            return "first"
+        delta = (counter - last) % COUNTER_MODULO
+        if delta == 0:
+            return "repeated"
+        return "ok" if delta <= self.max_delta else "jump"
+
+    def resync(self) -> None:
+        self._last = None
