@@ -47,8 +47,9 @@ class Fmi2:
         md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.dir = extract(str(path))
-        self.fmu = kind(guid=md.guid, unzipDirectory=self.dir,
-                        modelIdentifier=md.coSimulation.modelIdentifier)
+        self.fmu = kind(
+            guid=md.guid, unzipDirectory=self.dir, modelIdentifier=md.coSimulation.modelIdentifier
+        )
         self.log = Logged()
         self.fmu.instantiate(callbacks=fmi2_callbacks(self.log))
 
@@ -159,8 +160,11 @@ def test_wrong_guid_is_refused() -> None:
     md = read_model_description(str(path))
     unzipped = extract(str(path))
     try:
-        fmu = FMU2Slave(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=unzipped,
-                        modelIdentifier=md.coSimulation.modelIdentifier)
+        fmu = FMU2Slave(
+            guid="{00000000-0000-0000-0000-000000000000}",
+            unzipDirectory=unzipped,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+        )
         log = Logged()
         with pytest.raises(Exception, match="instantiate"):
             fmu.instantiate(callbacks=fmi2_callbacks(log))
@@ -211,12 +215,14 @@ def test_non_finite_parameter_is_rejected_when_set(cs: Fmi2, value: float) -> No
 
 @pytest.mark.parametrize("value", [NAN, INF, -INF])
 @pytest.mark.parametrize("name", ["v_f", "omega1", "omega2"])
-def test_non_finite_input_is_rejected_and_nothing_is_lost(cs: Fmi2, name: str,
-                                                          value: float) -> None:
+def test_non_finite_input_is_rejected_and_nothing_is_lost(
+    cs: Fmi2, name: str, value: float
+) -> None:
     cs.init()
     cs.set(v_f=1.0, omega1=0.1, omega2=-0.1)
-    cs.expect_error(lambda: cs.fmu.setReal([cs.vr["v_f"], cs.vr[name]], [2.0, value]),
-                    name, "must be finite")
+    cs.expect_error(
+        lambda: cs.fmu.setReal([cs.vr["v_f"], cs.vr[name]], [2.0, value]), name, "must be finite"
+    )
     assert cs.get("v_f", "omega1", "omega2") == [1.0, 0.1, -0.1]  # all or nothing
     cs.fmu.doStep(0.0, 1.0)
     outputs = cs.get("x_t", "y_t", "theta_r", "gamma", "beta", "phi", "x_f", "y_f")
@@ -244,17 +250,19 @@ def test_model_exchange_rejects_non_finite_states_and_wrong_sizes(me: Fmi2) -> N
     me.fmu.enterContinuousTimeMode()
     good = (ctypes.c_double * 9)(*([0.0] * 9))
     bad = (ctypes.c_double * 9)(*([0.0] * 8 + [NAN]))
-    me.expect_error(lambda: me.fmu.fmi2SetContinuousStates(me.fmu.component, bad, 9),
-                    "not finite")
-    me.expect_error(lambda: me.fmu.fmi2SetContinuousStates(me.fmu.component, good, 6),
-                    "expected 9 states")
+    me.expect_error(lambda: me.fmu.fmi2SetContinuousStates(me.fmu.component, bad, 9), "not finite")
+    me.expect_error(
+        lambda: me.fmu.fmi2SetContinuousStates(me.fmu.component, good, 6), "expected 9 states"
+    )
     me.expect_error(lambda: me.fmu.fmi2SetTime(me.fmu.component, NAN), "finite")
     derivatives = (ctypes.c_double * 9)()
     me.fmu.fmi2GetDerivatives(me.fmu.component, derivatives, 9)
     assert np.all(np.isfinite(list(derivatives)))
     info = fmi2EventInfo()
-    me.expect_error(lambda: me.fmu.fmi2NewDiscreteStates(me.fmu.component, ctypes.byref(info)),
-                    "continuous-time mode")
+    me.expect_error(
+        lambda: me.fmu.fmi2NewDiscreteStates(me.fmu.component, ctypes.byref(info)),
+        "continuous-time mode",
+    )
 
 
 # ------------------------------------------------------------------ FMI 3
@@ -266,8 +274,9 @@ class Fmi3:
         md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.dir = extract(str(path))
-        self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.dir,
-                             modelIdentifier=md.coSimulation.modelIdentifier)
+        self.fmu = FMU3Slave(
+            guid=md.guid, unzipDirectory=self.dir, modelIdentifier=md.coSimulation.modelIdentifier
+        )
         self.log = Logged()
 
         def logger(_env, status, _category, message) -> None:

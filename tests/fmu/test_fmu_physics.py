@@ -26,8 +26,9 @@ def run(plant: FmuPlant, segments: list, substeps: int = 1) -> list[dict[str, fl
     return rows
 
 
-def lateral_speed(rows: list[dict[str, float]], x: str, y: str, heading: np.ndarray,
-                  dt: float) -> np.ndarray:
+def lateral_speed(
+    rows: list[dict[str, float]], x: str, y: str, heading: np.ndarray, dt: float
+) -> np.ndarray:
     """Velocity of point (x, y) normal to heading, by central differences of the outputs."""
     px = np.array([r[x] for r in rows])
     py = np.array([r[y] for r in rows])
@@ -64,8 +65,9 @@ def test_60_s_random_run_matches_tight_reference_below_1e_minus_6_m() -> None:
     assert np.max(np.abs(reference[:, [3, 5]])) < 60 * DEG  # the reference has no joint limits
     with FmuPlant() as plant:
         rows = run(plant, segments)[1:]
-    states = np.array([[r[n] for n in ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")]
-                       for r in rows])
+    states = np.array(
+        [[r[n] for n in ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")] for r in rows]
+    )
     position_error = np.hypot(*(states[:, :2] - reference[:, :2]).T)
     assert position_error.max() < 1e-6
     assert np.abs(states[:, 2:] - reference[:, 2:]).max() < 1e-6
@@ -88,17 +90,24 @@ def test_any_communication_step_gives_the_same_trajectory() -> None:
     np.testing.assert_allclose(state, integrate(np.zeros(6), [(t, u)])[-1], atol=1e-7)
 
 
-def lavalle_car_with_trailer(L: float, d: float, v_f: float, phi_of_t, t_end: float,
-                             x0: np.ndarray) -> np.ndarray:
+def lavalle_car_with_trailer(
+    L: float, d: float, v_f: float, phi_of_t, t_end: float, x0: np.ndarray
+) -> np.ndarray:
     """LaValle (2006) 13.1.2.4: car (rear axle x, y, heading theta, wheelbase L) pulling one
     trailer hitched at the rear axle, hitch-to-axle d. Speed s of the rear axle."""
 
     def f(t: float, q: np.ndarray) -> np.ndarray:
-        x, y, theta, theta1 = q
+        _, _, theta, theta1 = q
         phi = phi_of_t(t)
         s = v_f * math.cos(phi)  # the front axle moves at v_f along theta + phi
-        return np.array([s * math.cos(theta), s * math.sin(theta), s / L * math.tan(phi),
-                         s / d * math.sin(theta - theta1)])
+        return np.array(
+            [
+                s * math.cos(theta),
+                s * math.sin(theta),
+                s / L * math.tan(phi),
+                s / d * math.sin(theta - theta1),
+            ]
+        )
 
     return solve_ivp(f, (0, t_end), x0, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
 
@@ -115,8 +124,9 @@ def test_reduces_to_lavalle_car_with_trailer_for_gamma_0_and_d1_0() -> None:
     x0 = np.array([r0["x_r"], r0["y_r"], r0["theta_r"], r0["theta_t"]])
     expected = lavalle_car_with_trailer(0.8 + 1.3, 1.3, v_f, lambda t: omega2 * t, 8.0, x0)
     assert out["gamma"] == 0.0
-    np.testing.assert_allclose([out["x_r"], out["y_r"], out["theta_r"], out["theta_t"]],
-                               expected, atol=1e-8)
+    np.testing.assert_allclose(
+        [out["x_r"], out["y_r"], out["theta_r"], out["theta_t"]], expected, atol=1e-8
+    )
 
 
 def test_straight_line() -> None:
@@ -139,12 +149,13 @@ def instantaneous_centre(out: dict[str, float]) -> np.ndarray:
     nr = np.array([-math.sin(out["theta_r"]), math.cos(out["theta_r"])])
     wheel = out["theta_f"] + out["phi"]
     nf = np.array([-math.sin(wheel), math.cos(wheel)])
-    a, b = np.linalg.solve(np.column_stack([nr, -nf]), pf - pr)
+    a, _ = np.linalg.solve(np.column_stack([nr, -nf]), pf - pr)
     return pr + a * nr
 
 
-@pytest.mark.parametrize(("gamma0", "phi0"), [(20 * DEG, 0.0), (0.0, 25 * DEG),
-                                               (-30 * DEG, 15 * DEG)])
+@pytest.mark.parametrize(
+    ("gamma0", "phi0"), [(20 * DEG, 0.0), (0.0, 25 * DEG), (-30 * DEG, 15 * DEG)]
+)
 def test_steady_turn_radius(gamma0: float, phi0: float) -> None:
     """Fixed joints: every axle circles the ICR; the trailer settles on R_t^2 = R_h^2 - d2^2."""
     v_f = 1.0
@@ -152,8 +163,13 @@ def test_steady_turn_radius(gamma0: float, phi0: float) -> None:
         plant.set_inputs(v_f, 0.0, 0.0)
         centre = instantaneous_centre(plant.outputs())
         rows = run(plant, [(120.0, (v_f, 0.0, 0.0))], substeps=1200)
-    radius = {p: np.hypot(np.array([r[f"x_{p}"] for r in rows]) - centre[0],
-                          np.array([r[f"y_{p}"] for r in rows]) - centre[1]) for p in "rfht"}
+    radius = {
+        p: np.hypot(
+            np.array([r[f"x_{p}"] for r in rows]) - centre[0],
+            np.array([r[f"y_{p}"] for r in rows]) - centre[1],
+        )
+        for p in "rfht"
+    }
     for p in "rf":  # rigid tractor: fixed radii from the start
         assert np.ptp(radius[p]) < 1e-8, p
     # the geometric prediction of the rear radius from the model's own rates
