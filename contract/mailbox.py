@@ -37,15 +37,14 @@ class Mailbox(Generic[T]):
                 return None
             return self._items.popleft()
 
-    def get_latest(self, timeout: float) -> tuple[T | None, int]:
-        """The newest item and how many older ones it superseded (which are discarded)."""
+    def get_all(self, timeout: float) -> list[T]:
+        """Everything waiting, oldest first (empty after `timeout` seconds without any)."""
         with self._ready:
             if not self._items and not self._ready.wait_for(lambda: bool(self._items), timeout):
-                return None, 0
-            skipped = len(self._items) - 1
-            item = self._items.pop()
+                return []
+            items = list(self._items)
             self._items.clear()
-            return item, skipped
+            return items
 
     def __len__(self) -> int:
         with self._ready:

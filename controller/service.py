@@ -152,33 +152,36 @@ class NmpcService:
     # -- cyclic path: plant state -> command -------------------------------------------------
     def _state_loop(self) -> None:
         while not self._stop.is_set():
-            # Answer only the newest state: in real-time mode a stale command is worse than none.
-            payload, skipped = self._states.get_latest(POLL_S)
-            self.stats.skipped += skipped
-            if payload is not None:
-                self._on_state(payload)
+            states = [s for s in map(self._decode_state, self._states.get_all(POLL_S)) if s]
+            if states:
+                # Answer only the newest state: in real-time mode a stale command is worse than none.
+                self.stats.skipped += len(states) - 1
+                self._on_state(states[-1])
 
-    def _on_state(self, payload: bytes) -> None:
+    def _decode_state(self, payload: bytes) -> PlantState | None:
         try:
-            state = decode(payload, PlantState)
+            return decode(payload, PlantState)
+        except ContractError as exc:
+            self.stats.rejected += 1
+            log.error("rejected plant state: %s", exc)
+            return None
+
+    def _on_state(self, state: PlantState) -> None:
+        try:
             with self._lock:
                 cmd = self.guidance.step(
                     np.array(state.x), state.seq, u_applied=np.array(state.u_applied)
                 )
                 stopping = self.guidance.stopping
-                model, vehicle, Ts = (
-                    self.guidance.config.model,
-                    self.guidance.config.vehicle,
-                    self.guidance.config.Ts,
-                )
-        except (ContractError, ValueError) as exc:
+                config = self.guidance.config
+        except ValueError as exc:
             self.stats.rejected += 1
-            log.error("rejected plant state: %s", exc)
+            log.error("rejected plant state seq %d: %s", state.seq, exc)
             return
         self.stats.states += 1
         self._cmd_pub.put(encode(to_command(cmd, state.seq, state.t)))
         self.stats.commands += 1
-        plan = to_plan(cmd, state.seq, state.t, Ts, vehicle, model)
+        plan = to_plan(cmd, state.seq, state.t, config.Ts, config.vehicle, config.model)
         if plan is not None:
             self._plan_pub.put(encode(plan))
         self._set_healthy(not stopping)
