@@ -61,7 +61,7 @@ def mid_row_mask(reference: ReferencePath, settle_s: float) -> np.ndarray:
     """Straight reference samples at least settle_s from any turn sample and from the ends."""
     n = len(reference)
     idx = np.arange(n)
-    boundaries = np.concatenate([np.flatnonzero(reference.labels == TURN), [-1, n]])
+    boundaries = np.concatenate([np.flatnonzero(reference.labels == TURN), [0, n - 1]])
     distance = np.min(np.abs(idx[:, None] - boundaries[None, :]), axis=1) * reference.Ts
     return (reference.labels == STRAIGHT) & (distance >= settle_s - 1e-9)
 
