@@ -96,6 +96,7 @@ def test_garbage_is_rejected_and_the_service_keeps_running(sessions, service) ->
     folded = encode(PlantState(seq=1, t=0.1, x=(0.0, 0.0, 0.0, 2.0, 0.0, 0.0)))  # |gamma| > pi/2
     for payload in (*bad, nan_state, folded):
         publisher.put(payload)
+        time.sleep(0.05)  # one at a time: the service answers only the newest of a burst
     publisher.put(encode(PlantState(seq=7, t=0.7, x=AT_START)))
     assert decode(commands.get(30.0), Command).seq == 7
     assert service.stats.rejected == 5
