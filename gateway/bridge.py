@@ -16,6 +16,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Literal
 
 import can
@@ -32,6 +33,7 @@ from contract import (
     loopback,
 )
 from contract import encoding as contract_encoding
+from contract.zenoh_session import config_from
 from gateway.ack import GatewayAck, ack_key
 from gateway.bus import BusConfig, open_bus
 from gateway.core import CoreConfig, Emission, GatewayCore
@@ -45,7 +47,8 @@ READ_TIMEOUT_S = 0.05
 @dataclass(frozen=True)
 class GatewayConfig:
     keys: KeySpace = field(default_factory=KeySpace)
-    zenoh_config: str = field(default_factory=lambda: loopback(None))  # JSON5 text
+    zenoh_config: str | Path = field(default_factory=lambda: loopback(None))  # JSON5 text or file
+    allow_remote: bool = False  # endpoints off loopback (field links between machines)
     bus: BusConfig = field(default_factory=BusConfig)
     clock: ClockMode = "lockstep"
     core: CoreConfig = field(default_factory=CoreConfig)
@@ -93,7 +96,8 @@ class Gateway:
     def start(self) -> None:
         if self._bus is None:
             self._bus = open_bus(self.config.bus, [self.core.codec.state.frame_id])
-        self._session = zenoh.open(zenoh.Config.from_json5(self.config.zenoh_config))
+        zenoh_config = config_from(self.config.zenoh_config, allow_remote=self.config.allow_remote)
+        self._session = zenoh.open(zenoh_config)
         keys = self.config.keys
         self._publishers = {
             "status": self._publisher(keys.ecu_status, contract_encoding(EcuStatus)),

@@ -13,6 +13,7 @@ real time), so the same code runs deterministically under a sim clock and in a c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import can
@@ -107,6 +108,8 @@ class GatewayCore:
         self.counts.commands_received += 1
         if lockstep and command.t < now - self.config.command_timeout_s:
             return self._refuse(f"stale command seq {command.seq} for t={command.t} at {now}")
+        if not all(math.isfinite(v) for v in command.u) or len(command.u) != 3:
+            return self._refuse(f"command seq {command.seq} has non-finite inputs {command.u}")
         if lockstep and command.t < now - 1e-9:
             self.counts.deadline_misses += 1  # the plant already moved on to a later step
         reason = self.watch.accept(command.t if lockstep else now, command)

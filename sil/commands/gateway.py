@@ -1,0 +1,61 @@
+"""`tractor-sil gateway`: the Zenoh <-> CAN gateway alone (e.g. on the tractor's computer)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import can
+
+from contract import ContractError
+from gateway.bridge import Gateway, GatewayConfig
+from gateway.bus import BusConfig
+from sil.commands.common import (
+    add_zenoh_arguments,
+    key_space,
+    setup_logging,
+    wait_for_interrupt,
+    zenoh_config_text,
+)
+
+DEFAULT_PORT = 7449
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("gateway", help="run the Zenoh <-> CAN gateway alone")
+    parser.add_argument(
+        "--interface", default="virtual", help="python-can interface: virtual, socketcan, ..."
+    )
+    parser.add_argument("--channel", default="vcan0", help="CAN channel, e.g. vcan0 or can0")
+    parser.add_argument("--bitrate", type=int, help="for interfaces that set it (not socketcan)")
+    parser.add_argument("--clock", choices=("realtime", "lockstep"), default="realtime")
+    parser.add_argument("-v", "--verbose", action="store_true")
+    add_zenoh_arguments(parser, default_listen=DEFAULT_PORT)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    setup_logging(args.verbose)
+    try:
+        config = GatewayConfig(
+            keys=key_space(args),
+            zenoh_config=zenoh_config_text(args),
+            allow_remote=args.allow_remote,
+            bus=BusConfig(args.interface, args.channel, args.bitrate),
+            clock=args.clock,
+        )
+        gateway = Gateway(config)
+        gateway.start()
+    except (ContractError, ValueError, can.CanError) as exc:
+        print(f"tractor-sil gateway: {exc}", file=sys.stderr)
+        return 2
+    try:
+        print(
+            f"gateway: {args.interface}:{args.channel} <-> {config.keys.root} (Ctrl-C to stop)",
+            file=sys.stderr,
+        )
+        wait_for_interrupt()
+    finally:
+        gateway.stop()
+        print(f"gateway: stopped; {gateway.stats()}", file=sys.stderr)
+    return 0
