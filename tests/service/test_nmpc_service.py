@@ -94,9 +94,12 @@ def test_garbage_is_rejected_and_the_service_keeps_running(sessions, service) ->
     bad = (b"\x00\xff", b'{"type":"plant_state","version":9}', b"[]")
     nan_state = encode(PlantState(seq=0, t=0.0, x=AT_START)).replace(b'"gamma":0.0', b'"gamma":NaN')
     folded = encode(PlantState(seq=1, t=0.1, x=(0.0, 0.0, 0.0, 2.0, 0.0, 0.0)))  # |gamma| > pi/2
-    for payload in (*bad, nan_state, folded):
+    for n, payload in enumerate((*bad, nan_state, folded), start=1):
         publisher.put(payload)
-        time.sleep(0.05)  # one at a time: the service answers only the newest of a burst
+        # One at a time: of a burst, the service looks only at the newest valid state.
+        deadline = time.monotonic() + 10.0
+        while service.stats.rejected < n and time.monotonic() < deadline:
+            time.sleep(0.01)
     publisher.put(encode(PlantState(seq=7, t=0.7, x=AT_START)))
     assert decode(commands.get(30.0), Command).seq == 7
     assert service.stats.rejected == 5
