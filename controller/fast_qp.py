@@ -1,0 +1,275 @@
+"""The structured QP of one SQP step: assembled by one CasADi function, solved by HPIPM.
+
+Variables in HPIPM's stage order: z_k = (dx_k, dp_k), du_k for k < N, then z_N. p_k is the input
+applied before stage k (p_0 = last applied command, p_{k+1} = u_k), carried as a state so the
+rate limits |u_k - p_k| <= du are stage-wise. Rows per stage: the linearised gaps
+(A_k dx_k + B_k du_k - dx_{k+1} = -gap_k; du_k - dp_{k+1} = 0), then the rate rows, then the
+obstacle rows of node k (k >= 1). Node 0 is fixed in the feedback (measured state, last command).
+
+The casadi HPIPM plugin returns no multipliers for the gap rows, so they are recovered from the
+QP's stationarity (backward recursion over the state rows) - the exact Hessian needs them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from controller.config import NmpcConfig
+from controller.fast_stage import obstacle_count, stage_function, terminal_function
+from controller.model import NU, NX
+from controller.ocp import ocp_arrays
+
+NZ = NX + NU  # QP stage state: model state and previous input
+NS = NZ + NU  # stage block: z_k, du_k
+NW = NX + NU  # (x, u): where the Lagrangian has curvature
+BIG_STEP = 1e4  # HPIPM boxes every variable; finite stand-in for "unbounded" (see _hpipm_options)
+
+
+@dataclass
+class QpSolution:
+    dx: np.ndarray  # (N+1, NX)
+    du: np.ndarray  # (N, NU)
+    pi: np.ndarray  # (N, NX) gap multipliers
+    mu: np.ndarray  # (N+1, NH) obstacle multipliers (row 0 unused)
+    iterations: int
+
+
+class StructuredQp:
+    def __init__(
+        self, config: NmpcConfig, rk4_steps: int, mode: str, iter_max: int, jit: bool
+    ) -> None:
+        self.N = config.N
+        self.nh = obstacle_count(config)
+        self.nv = self.N * NS + NZ
+        self._arrays = ocp_arrays(config)
+        self._build_assembly(config, rk4_steps, jit)
+        self._build_duals()
+        self._solver = ca.conic(
+            "rti_qp", "hpipm", {"h": self.h_sp, "a": self.a_sp}, self._hpipm_options(mode, iter_max)
+        )
+        self._h_index = _block_nonzero_index(self.h_sp, self.N)
+        stage_x = (np.arange(self.N)[:, None] * NS + np.arange(NX)).ravel()
+        self._x_rows = np.concatenate([stage_x, self.N * NS + np.arange(NX)])
+        self.convexified = 0
+        self.status = ""
+
+    def _hpipm_options(self, mode: str, iter_max: int) -> dict:
+        N, nh = self.N, self.nh
+        return {
+            "N": N,
+            "nx": [NZ] * (N + 1),
+            "nu": [NU] * N + [0],
+            "ng": [NU] + [NU + nh] * (N - 1) + [nh],
+            # with the default 1e8 the duals of the fake boxes spoil HPIPM's termination test
+            # (correct step, but iteration cap hit every time)
+            "inf": BIG_STEP,
+            "hpipm": {"mode": mode, "iter_max": iter_max},
+            "error_on_fail": False,
+        }
+
+    # -- symbolic assembly ------------------------------------------------------------------
+
+    def _build_assembly(self, config: NmpcConfig, rk4_steps: int, jit: bool) -> None:
+        """One call per sample: the (compiled) stage map, then pure data movement into the QP."""
+        N, nh, a = self.N, self.nh, self._arrays
+        stage = _compiled(stage_function(config, rk4_steps), jit).map(N, "serial")
+        terminal = terminal_function(config)
+        X, U = ca.SX.sym("X", NX, N + 1), ca.SX.sym("U", NU, N)
+        REF, p0 = ca.SX.sym("REF", NX, N + 1), ca.SX.sym("p0", NU)
+        MU = ca.SX.sym("MU", nh, N + 1)
+        # stage outputs as placeholders: the SX part below only moves data
+        Ak, Bk, Fk, Hk = (ca.SX.sym(n, *stage.sparsity_out(i).shape) for i, n in
+                          enumerate(("Ak", "Bk", "Fk", "Hk")))
+        gx, gu, hk, Jk = (ca.SX.sym(n, *stage.sparsity_out(i + 4).shape) for i, n in
+                          enumerate(("gx", "gu", "hk", "Jk")))
+        HN, gN, hN, JN = terminal(X[:, N], MU[:, N], REF[:, N])
+        P = ca.horzcat(p0, U)  # p_k guess = u_{k-1}
+        h_blocks, a_rows, g, lba, uba, lbx, ubx = [], [], [], [], [], [], []
+        for k in range(N):
+            A_k, B_k = Ak[:, k * NX : (k + 1) * NX], Bk[:, k * NU : (k + 1) * NU]
+            h_blocks.append(_stage_hessian(Hk[:, k * NW : (k + 1) * NW]))
+            row = ca.SX(NZ + NU + (nh if k else 0), self.nv)
+            c = k * NS
+            row[:NX, c : c + NX] = A_k
+            row[:NX, c + NZ : c + NS] = B_k
+            row[NX:NZ, c + NZ : c + NS] = ca.DM.eye(NU)
+            row[:NZ, c + NS : c + NS + NZ] = -ca.DM.eye(NZ)
+            row[NZ : NZ + NU, c + NZ : c + NS] = ca.DM.eye(NU)
+            row[NZ : NZ + NU, c + NX : c + NZ] = -ca.DM.eye(NU)
+            slack = U[:, k] - P[:, k]
+            lo_k = [-(Fk[:, k] - X[:, k + 1]), ca.DM.zeros(NU), -a.du_max - slack]
+            hi_k = [-(Fk[:, k] - X[:, k + 1]), ca.DM.zeros(NU), a.du_max - slack]
+            if k:
+                row[NZ + NU :, c : c + NX] = Jk[:, k * NX : (k + 1) * NX]
+                lo_k.append(-hk[:, k])
+                hi_k.append(ca.DM.inf(nh))
+            a_rows.append(row)
+            lba += lo_k
+            uba += hi_k
+            g += [gx[:, k], ca.DM.zeros(NU), gu[:, k]]
+            if k:
+                lbx += [a.x_lb - X[:, k], -ca.DM.inf(NU)]
+                ubx += [a.x_ub - X[:, k], ca.DM.inf(NU)]
+            else:  # node 0 is fixed: the state in the feedback, p_0 = u_prev exactly
+                lbx += [ca.DM.zeros(NZ)]
+                ubx += [ca.DM.zeros(NZ)]
+            lbx.append(a.u_lb - U[:, k])
+            ubx.append(a.u_ub - U[:, k])
+        h_blocks.append(ca.diagcat(HN, ca.SX(NU, NU)))
+        last = ca.SX(nh, self.nv)
+        last[:, N * NS : N * NS + NX] = JN
+        a_rows.append(last)
+        lba.append(-hN)
+        uba.append(ca.DM.inf(nh))
+        g += [gN, ca.DM.zeros(NU)]
+        lbx += [a.x_lb - X[:, N], -ca.DM.inf(NU)]
+        ubx += [a.x_ub - X[:, N], ca.DM.inf(NU)]
+        H = ca.diagcat(*[ca.densify(b) for b in h_blocks])
+        A = ca.vertcat(*a_rows)
+        self.h_sp, self.a_sp = H.sparsity(), A.sparsity()
+        self.na = A.size1()
+        movers = ca.Function(
+            "rti_move",
+            [X, U, MU, REF, p0, Ak, Bk, Fk, Hk, gx, gu, hk, Jk],
+            [H, A, ca.vcat(g), ca.vcat(lba), ca.vcat(uba), ca.vcat(lbx), ca.vcat(ubx), JN],
+        )
+        mx = [ca.MX.sym(n, *e.shape) for n, e in (("X", X), ("U", U), ("MU", MU), ("REF", REF),
+                                                    ("p0", p0))]
+        mX, mU, mMU, mREF, mp0 = mx
+        mPI = ca.MX.sym("PI", NX, N)
+        st = stage(mX[:, :N], mU, mPI, mMU[:, :N], mREF[:, :N])
+        moved = movers(mX, mU, mMU, mREF, mp0, *st)
+        self._assemble = ca.Function(
+            "rti_assemble",
+            [mX, mU, mPI, mMU, mREF, mp0],
+            [*moved[:7], st[3], st[0], st[7], moved[7]],
+            ["X", "U", "PI", "MU", "REF", "p0"],
+            ["h", "a", "g", "lba", "uba", "lbx", "ubx", "hess", "Ak", "Jk", "JN"],
+        )
+
+    def _build_duals(self) -> None:
+        """pi_{k-1} = (Hw + g)_{x_k} + A_k' pi_k + J_k' mu_k + lam_box_{x_k}, k = N .. 1."""
+        N, nh = self.N, self.nh
+        r = ca.SX.sym("r", NX, N + 1)  # (Hw + g + lam_x) at the x rows of every node
+        Ak, Jk, JN = ca.SX.sym("A", NX, NX * N), ca.SX.sym("J", nh, NX * N), ca.SX.sym("JN", nh, NX)
+        mu = ca.SX.sym("mu", nh, N + 1)
+        pis = [None] * N
+        pis[N - 1] = r[:, N] + ca.mtimes(JN.T, mu[:, N])
+        for k in range(N - 1, 0, -1):
+            A_k, J_k = Ak[:, k * NX : (k + 1) * NX], Jk[:, k * NX : (k + 1) * NX]
+            pis[k - 1] = r[:, k] + ca.mtimes(A_k.T, pis[k]) + ca.mtimes(J_k.T, mu[:, k])
+        self._duals = ca.Function("rti_duals", [r, Ak, Jk, JN, mu], [ca.hcat(pis)])
+
+    # -- numeric, per sample ------------------------------------------------------------------
+
+    def prepare(
+        self,
+        X: np.ndarray,
+        U: np.ndarray,
+        pi: np.ndarray,
+        mu: np.ndarray,
+        ref: np.ndarray,
+        p0: np.ndarray,
+        eig_floor: float,
+    ) -> None:
+        out = self._assemble(X=X.T, U=U.T, PI=pi.T, MU=mu.T, REF=ref.T, p0=p0)
+        self._args = {k: out[k] for k in ("h", "a", "g", "lba", "uba")}
+        self._lbx = np.asarray(out["lbx"]).reshape(-1)
+        self._ubx = np.asarray(out["ubx"]).reshape(-1)
+        self._convexify(out["hess"], eig_floor)
+        self._jacobians = (out["Ak"], out["Jk"], out["JN"])
+        self.convexified = 0
+
+    def _convexify(self, hess: ca.DM, floor: float) -> None:
+        """Clip each stage block's eigenvalues from below (HPIPM's Riccati needs H >= 0)."""
+        blocks = np.asarray(hess).reshape(NW, self.N, NW).transpose(1, 0, 2)
+        w, V = np.linalg.eigh(blocks)
+        low = np.any(w < floor, axis=1)
+        if not np.any(low):
+            return
+        w = np.maximum(w[low], floor)
+        fixed = np.einsum("kij,kj,klj->kil", V[low], w, V[low])
+        nz = np.asarray(self._args["h"].nonzeros())
+        for k, block in zip(np.nonzero(low)[0], fixed, strict=True):
+            nz[self._h_index[k]] = block.T.ravel()
+        self._args["h"] = ca.DM(self.h_sp, nz)
+        self.convexified = int(np.count_nonzero(low))
+
+    def solve(self, dx0: np.ndarray) -> QpSolution | None:
+        """Feedback: fix node 0 (state step dx0, previous input unchanged) and solve."""
+        lbx, ubx = self._lbx.copy(), self._ubx.copy()
+        lbx[:NX] = ubx[:NX] = dx0
+        sol = self._solver(lbx=lbx, ubx=ubx, **self._args)
+        stats = self._solver.stats()
+        self.status = f"hpipm:{stats.get('return_status', '?')}"
+        iterations = int(stats.get("iter_count", -1))
+        if not stats.get("success", False):
+            return None
+        w = np.asarray(sol["x"]).reshape(-1)
+        lam_a = np.asarray(sol["lam_a"]).reshape(-1)
+        lam_x = np.asarray(sol["lam_x"]).reshape(-1)
+        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(lam_a))):
+            self.status = "non-finite QP solution"
+            return None
+        return self._unpack(w, lam_a, lam_x, iterations)
+
+    def _unpack(
+        self, w: np.ndarray, lam_a: np.ndarray, lam_x: np.ndarray, iterations: int
+    ) -> QpSolution:
+        N, nh = self.N, self.nh
+        stage_w = w[: N * NS].reshape(N, NS)
+        dx = np.vstack([stage_w[:, :NX], w[N * NS : N * NS + NX]])
+        du = stage_w[:, NZ:]
+        mu = np.zeros((N + 1, nh))
+        if nh:
+            rows = self._obstacle_rows()
+            mu[1:] = lam_a[rows].reshape(N, nh)
+        grad = np.asarray(ca.mtimes(self._args["h"], w)).reshape(-1)
+        grad += np.asarray(self._args["g"]).reshape(-1) + lam_x
+        r = grad[self._x_rows].reshape(N + 1, NX)
+        pi = np.asarray(self._duals(r.T, *self._jacobians, mu.T)).T
+        return QpSolution(dx, du, pi, mu, iterations)
+
+    def _obstacle_rows(self) -> np.ndarray:
+        N, nh = self.N, self.nh
+        rows = []
+        offset = NZ + NU  # stage 0: gaps + rate rows
+        for _k in range(1, N):
+            rows.append(offset + NZ + NU + np.arange(nh))
+            offset += NZ + NU + nh
+        rows.append(offset + np.arange(nh))
+        return np.concatenate(rows)
+
+
+def _compiled(f: ca.Function, jit: bool) -> ca.Function:
+    """f compiled to C by the system compiler (7x faster here), or f itself if jit is off."""
+    if not jit:
+        return f
+    opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}}
+    return ca.Function(f.name() + "_c", f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out(),
+                       opts)
+
+
+def _stage_hessian(h: ca.SX) -> ca.SX:
+    """Place the (x, u) Lagrangian Hessian into the (x, p, u) stage block (p has no curvature)."""
+    block = ca.SX(NS, NS)
+    ix = list(range(NX)) + list(range(NZ, NS))
+    for i, bi in enumerate(ix):
+        for j, bj in enumerate(ix):
+            block[bi, bj] = h[i, j]
+    return block
+
+
+def _block_nonzero_index(h_sp: ca.Sparsity, N: int) -> list[np.ndarray]:
+    """For stage k: nonzero positions of its (x, u) block entries, column-major order."""
+    ids = ca.DM(h_sp, np.arange(h_sp.nnz(), dtype=float))
+    ix = list(range(NX)) + list(range(NZ, NS))
+    index = []
+    for k in range(N):
+        cols = [k * NS + i for i in ix]
+        sub = np.asarray(ids[cols, cols]).astype(np.int64)
+        index.append(sub.T.ravel())
+    return index

@@ -1,0 +1,86 @@
+"""Symbolic pieces of one shooting interval: RK4 map and the stage Lagrangian's derivatives.
+
+Stage k Lagrangian (casadi's sign convention, L = f + lam' g):
+    (x_k - r_k)' Q (x_k - r_k) + u_k' R u_k + pi_k' F(x_k, u_k) + mu_k' h(x_k)
+with pi_k the multipliers of the gap F(x_k, u_k) - x_{k+1} and mu_k those of the obstacle
+constraints h(x_k) >= 0 (none by default).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from controller.config import NmpcConfig
+from controller.model import NU, NX
+from controller.ocp import model_function, obstacle_function, stage_cost, terminal_cost
+
+
+def rk4(f: ca.Function, Ts: float, steps: int) -> ca.Function:
+    """Explicit RK4 over one sample with `steps` substeps, input held constant."""
+    x = ca.SX.sym("x", NX)
+    u = ca.SX.sym("u", NU)
+    h = Ts / steps
+    xk = x
+    for _ in range(steps):
+        k1 = f(xk, u)
+        k2 = f(xk + h / 2 * k1, u)
+        k3 = f(xk + h / 2 * k2, u)
+        k4 = f(xk + h * k3, u)
+        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("F", [x, u], [xk], ["x", "u"], ["x_next"])
+
+
+def obstacle_count(config: NmpcConfig) -> int:
+    h = obstacle_function(config)
+    return 0 if h is None else h.size1_out(0)
+
+
+def stage_function(config: NmpcConfig, rk4_steps: int) -> ca.Function:
+    """(x, u, pi, mu, r) -> (A, B, F, Hess_wL, grad_x l, grad_u l, h, dh/dx) for one interval."""
+    F = rk4(model_function(config), config.Ts, rk4_steps)
+    cost = stage_cost(config)
+    nh = obstacle_count(config)
+    x, u, r = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("r", NX)
+    pi, mu = ca.SX.sym("pi", NX), ca.SX.sym("mu", nh)
+    h = _obstacles(config, x)
+    x_next = F(x, u)
+    lagrangian = cost(x, r, u) + ca.dot(pi, x_next) + ca.dot(mu, h)
+    w = ca.vertcat(x, u)
+    return ca.Function(
+        "stage",
+        [x, u, pi, mu, r],
+        [
+            ca.jacobian(x_next, x),
+            ca.jacobian(x_next, u),
+            x_next,
+            ca.densify(ca.hessian(lagrangian, w)[0]),
+            ca.gradient(cost(x, r, u), x),
+            ca.gradient(cost(x, r, u), u),
+            h,
+            ca.densify(ca.jacobian(h, x)),
+        ],
+    )
+
+
+def terminal_function(config: NmpcConfig) -> ca.Function:
+    """(x, mu, r) -> (Hess_x L_N, grad_x V, h, dh/dx) at the last node."""
+    cost = terminal_cost(config)
+    nh = obstacle_count(config)
+    x, r, mu = ca.SX.sym("x", NX), ca.SX.sym("r", NX), ca.SX.sym("mu", nh)
+    h = _obstacles(config, x)
+    lagrangian = cost(x, r) + ca.dot(mu, h)
+    return ca.Function(
+        "terminal",
+        [x, mu, r],
+        [
+            ca.densify(ca.hessian(lagrangian, x)[0]),
+            ca.gradient(cost(x, r), x),
+            h,
+            ca.densify(ca.jacobian(h, x)),
+        ],
+    )
+
+
+def _obstacles(config: NmpcConfig, x: ca.SX) -> ca.SX:
+    h = obstacle_function(config)
+    return ca.SX(0, 1) if h is None else h(x)
