@@ -51,7 +51,7 @@ class FastOptions:
             raise ValueError(f"FastOptions.hpipm_mode unknown: {self.hpipm_mode!r}")
 
 
-class FastSolver:
+class FastNmpc:
     """NmpcSolver by RTI. `solve` = `prepare` + `feedback`; a caller may split them in time."""
 
     def __init__(self, config: NmpcConfig, options: FastOptions | None = None) -> None:
@@ -65,6 +65,7 @@ class FastSolver:
             self.options.hpipm_mode,
             self.options.hpipm_iter_max,
             self.options.jit,
+            self.options.eig_floor,
         )
         self.last_prepare_ms = 0.0
         self.last_feedback_ms = 0.0
@@ -82,11 +83,11 @@ class FastSolver:
         """Linearise the guess against x_ref; u_prev (our own last command) is known already."""
         t0 = time.perf_counter()
         if self._x is None:
-            raise RuntimeError("FastSolver.prepare needs a guess: call solve() first")
+            raise RuntimeError("FastNmpc.prepare needs a guess: call solve() first")
         exact = self.options.hessian == "exact"
         pi = self._pi if exact else np.zeros_like(self._pi)
         mu = self._mu if exact else np.zeros_like(self._mu)
-        self._qp.prepare(self._x, self._u, pi, mu, x_ref, u_prev, self.options.eig_floor)
+        self._qp.prepare(self._x, self._u, pi, mu, x_ref, u_prev)
         self.last_prepare_ms = (time.perf_counter() - t0) * 1e3
 
     def feedback(self, x0: np.ndarray) -> tuple[bool, int]:
@@ -137,7 +138,7 @@ class FastSolver:
         u_prev = np.asarray(u_prev, dtype=float).reshape(-1)
         if x0.shape != (NX,) or u_prev.shape != (NU,) or x_ref.shape != (self.N + 1, NX):
             raise ValueError(
-                f"FastSolver.solve needs x0 ({NX},), x_ref ({self.N + 1}, {NX}), u_prev ({NU},); "
+                f"FastNmpc.solve needs x0 ({NX},), x_ref ({self.N + 1}, {NX}), u_prev ({NU},); "
                 f"got {x0.shape}, {x_ref.shape}, {u_prev.shape}"
             )
         return x0, x_ref, u_prev
@@ -155,9 +156,7 @@ class FastSolver:
         if self._x is not None and not (_finite(self._x) and _finite(self._u)):
             self.reset()
         ms = (time.perf_counter() - t0) * 1e3
-        return SolveResult(
-            False, np.zeros(NU), np.zeros((0, NX)), np.zeros((0, NU)), status, ms, 0
-        )
+        return SolveResult(False, np.zeros(NU), np.zeros((0, NX)), np.zeros((0, NU)), status, ms, 0)
 
 
 def _finite(a: np.ndarray) -> bool:

@@ -39,22 +39,26 @@ class QpSolution:
 
 class StructuredQp:
     def __init__(
-        self, config: NmpcConfig, rk4_steps: int, mode: str, iter_max: int, jit: bool
+        self,
+        config: NmpcConfig,
+        rk4_steps: int,
+        mode: str,
+        iter_max: int,
+        jit: bool,
+        eig_floor: float,
     ) -> None:
         self.N = config.N
         self.nh = obstacle_count(config)
         self.nv = self.N * NS + NZ
         self._arrays = ocp_arrays(config)
-        self._build_assembly(config, rk4_steps, jit)
+        self._build_assembly(config, rk4_steps, jit, eig_floor)
         self._build_duals()
         self._solver = ca.conic(
             "rti_qp", "hpipm", {"h": self.h_sp, "a": self.a_sp}, self._hpipm_options(mode, iter_max)
         )
-        self._h_index = _block_nonzero_index(self.h_sp, self.N)
-        stage_x = (np.arange(self.N)[:, None] * NS + np.arange(NX)).ravel()
-        self._x_rows = np.concatenate([stage_x, self.N * NS + np.arange(NX)])
-        self.convexified = 0
         self.status = ""
+        self._unused_inputs = [ca.DM()] * (self._solver.n_in() - 7)  # x0, lam_x0, lam_a0, q, p
+        assert self._solver.name_in()[:7] == ["h", "g", "a", "lba", "uba", "lbx", "ubx"]
 
     def _hpipm_options(self, mode: str, iter_max: int) -> dict:
         N, nh = self.N, self.nh
@@ -72,19 +76,25 @@ class StructuredQp:
 
     # -- symbolic assembly ------------------------------------------------------------------
 
-    def _build_assembly(self, config: NmpcConfig, rk4_steps: int, jit: bool) -> None:
+    def _build_assembly(
+        self, config: NmpcConfig, rk4_steps: int, jit: bool, eig_floor: float
+    ) -> None:
         """One call per sample: the (compiled) stage map, then pure data movement into the QP."""
         N, nh, a = self.N, self.nh, self._arrays
-        stage = _compiled(stage_function(config, rk4_steps), jit).map(N, "serial")
+        stage = _compiled(stage_function(config, rk4_steps, eig_floor), jit).map(N, "serial")
         terminal = terminal_function(config)
         X, U = ca.SX.sym("X", NX, N + 1), ca.SX.sym("U", NU, N)
         REF, p0 = ca.SX.sym("REF", NX, N + 1), ca.SX.sym("p0", NU)
         MU = ca.SX.sym("MU", nh, N + 1)
         # stage outputs as placeholders: the SX part below only moves data
-        Ak, Bk, Fk, Hk = (ca.SX.sym(n, *stage.sparsity_out(i).shape) for i, n in
-                          enumerate(("Ak", "Bk", "Fk", "Hk")))
-        gx, gu, hk, Jk = (ca.SX.sym(n, *stage.sparsity_out(i + 4).shape) for i, n in
-                          enumerate(("gx", "gu", "hk", "Jk")))
+        Ak, Bk, Fk, Hk = (
+            ca.SX.sym(n, *stage.sparsity_out(i).shape)
+            for i, n in enumerate(("Ak", "Bk", "Fk", "Hk"))
+        )
+        gx, gu, hk, Jk = (
+            ca.SX.sym(n, *stage.sparsity_out(i + 4).shape)
+            for i, n in enumerate(("gx", "gu", "hk", "Jk"))
+        )
         HN, gN, hN, JN = terminal(X[:, N], MU[:, N], REF[:, N])
         P = ca.horzcat(p0, U)  # p_k guess = u_{k-1}
         h_blocks, a_rows, g, lba, uba, lbx, ubx = [], [], [], [], [], [], []
@@ -136,8 +146,10 @@ class StructuredQp:
             [X, U, MU, REF, p0, Ak, Bk, Fk, Hk, gx, gu, hk, Jk],
             [H, A, ca.vcat(g), ca.vcat(lba), ca.vcat(uba), ca.vcat(lbx), ca.vcat(ubx), JN],
         )
-        mx = [ca.MX.sym(n, *e.shape) for n, e in (("X", X), ("U", U), ("MU", MU), ("REF", REF),
-                                                    ("p0", p0))]
+        mx = [
+            ca.MX.sym(n, *e.shape)
+            for n, e in (("X", X), ("U", U), ("MU", MU), ("REF", REF), ("p0", p0))
+        ]
         mX, mU, mMU, mREF, mp0 = mx
         mPI = ca.MX.sym("PI", NX, N)
         st = stage(mX[:, :N], mU, mPI, mMU[:, :N], mREF[:, :N])
@@ -151,17 +163,37 @@ class StructuredQp:
         )
 
     def _build_duals(self) -> None:
-        """pi_{k-1} = (Hw + g)_{x_k} + A_k' pi_k + J_k' mu_k + lam_box_{x_k}, k = N .. 1."""
+        """Step and multipliers from the QP solution, in one call.
+
+        Gap multipliers from the stationarity of the state rows, backwards:
+        pi_{k-1} = (Hw + g + lam_x)_{x_k} + A_k' pi_k + J_k' mu_k, k = N .. 1.
+        """
         N, nh = self.N, self.nh
-        r = ca.SX.sym("r", NX, N + 1)  # (Hw + g + lam_x) at the x rows of every node
-        Ak, Jk, JN = ca.SX.sym("A", NX, NX * N), ca.SX.sym("J", nh, NX * N), ca.SX.sym("JN", nh, NX)
-        mu = ca.SX.sym("mu", nh, N + 1)
+        H = ca.MX.sym("h", self.h_sp)
+        g, w, lam_x = (ca.MX.sym(n, self.nv) for n in ("g", "w", "lam_x"))
+        lam_a = ca.MX.sym("lam_a", self.na)
+        Ak, Jk, JN = ca.MX.sym("A", NX, NX * N), ca.MX.sym("J", nh, NX * N), ca.MX.sym("JN", nh, NX)
+        grad = ca.mtimes(H, w) + g + lam_x
+
+        def x_of(v: ca.MX) -> ca.MX:  # (NX, N+1) view of the x rows
+            return ca.horzcat(ca.reshape(v[: N * NS], NS, N)[:NX, :], v[N * NS : N * NS + NX])
+
+        r = x_of(grad)
+        mu = ca.MX(nh, N + 1)
+        if nh:
+            mu = ca.horzcat(ca.MX(nh, 1), ca.reshape(lam_a[self._obstacle_rows()], nh, N))
         pis = [None] * N
         pis[N - 1] = r[:, N] + ca.mtimes(JN.T, mu[:, N])
         for k in range(N - 1, 0, -1):
             A_k, J_k = Ak[:, k * NX : (k + 1) * NX], Jk[:, k * NX : (k + 1) * NX]
             pis[k - 1] = r[:, k] + ca.mtimes(A_k.T, pis[k]) + ca.mtimes(J_k.T, mu[:, k])
-        self._duals = ca.Function("rti_duals", [r, Ak, Jk, JN, mu], [ca.hcat(pis)])
+        du = ca.reshape(w[: N * NS], NS, N)[NZ:, :]
+        self._post = ca.Function(
+            "rti_post",
+            [H, g, w, lam_x, lam_a, Ak, Jk, JN],
+            [x_of(w), du, ca.hcat(pis), mu],
+        )
+        self._post = self._post.expand()
 
     # -- numeric, per sample ------------------------------------------------------------------
 
@@ -173,65 +205,50 @@ class StructuredQp:
         mu: np.ndarray,
         ref: np.ndarray,
         p0: np.ndarray,
-        eig_floor: float,
     ) -> None:
         out = self._assemble(X=X.T, U=U.T, PI=pi.T, MU=mu.T, REF=ref.T, p0=p0)
         self._args = {k: out[k] for k in ("h", "a", "g", "lba", "uba")}
         self._lbx = np.asarray(out["lbx"]).reshape(-1)
         self._ubx = np.asarray(out["ubx"]).reshape(-1)
-        self._convexify(out["hess"], eig_floor)
         self._jacobians = (out["Ak"], out["Jk"], out["JN"])
-        self.convexified = 0
-
-    def _convexify(self, hess: ca.DM, floor: float) -> None:
-        """Clip each stage block's eigenvalues from below (HPIPM's Riccati needs H >= 0)."""
-        blocks = np.asarray(hess).reshape(NW, self.N, NW).transpose(1, 0, 2)
-        w, V = np.linalg.eigh(blocks)
-        low = np.any(w < floor, axis=1)
-        if not np.any(low):
-            return
-        w = np.maximum(w[low], floor)
-        fixed = np.einsum("kij,kj,klj->kil", V[low], w, V[low])
-        nz = np.asarray(self._args["h"].nonzeros())
-        for k, block in zip(np.nonzero(low)[0], fixed, strict=True):
-            nz[self._h_index[k]] = block.T.ravel()
-        self._args["h"] = ca.DM(self.h_sp, nz)
-        self.convexified = int(np.count_nonzero(low))
 
     def solve(self, dx0: np.ndarray) -> QpSolution | None:
         """Feedback: fix node 0 (state step dx0, previous input unchanged) and solve."""
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
         lbx[:NX] = ubx[:NX] = dx0
-        sol = self._solver(lbx=lbx, ubx=ubx, **self._args)
+        args = self._args
+        # positional call: the keyword path costs ~0.2 ms of Python per solve
+        sol = dict(
+            zip(
+                self._solver.name_out(),
+                self._solver.call(
+                    [
+                        args["h"],
+                        args["g"],
+                        args["a"],
+                        args["lba"],
+                        args["uba"],
+                        lbx,
+                        ubx,
+                        *self._unused_inputs,
+                    ]
+                ),
+                strict=True,
+            )
+        )
         stats = self._solver.stats()
         self.status = f"hpipm:{stats.get('return_status', '?')}"
         iterations = int(stats.get("iter_count", -1))
         if not stats.get("success", False):
             return None
-        w = np.asarray(sol["x"]).reshape(-1)
-        lam_a = np.asarray(sol["lam_a"]).reshape(-1)
-        lam_x = np.asarray(sol["lam_x"]).reshape(-1)
-        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(lam_a))):
+        dx, du, pi, mu = self._post(
+            self._args["h"], self._args["g"], sol["x"], sol["lam_x"], sol["lam_a"], *self._jacobians
+        )
+        out = [np.asarray(v) for v in (dx, du, pi, mu)]
+        if not all(np.all(np.isfinite(v)) for v in out):
             self.status = "non-finite QP solution"
             return None
-        return self._unpack(w, lam_a, lam_x, iterations)
-
-    def _unpack(
-        self, w: np.ndarray, lam_a: np.ndarray, lam_x: np.ndarray, iterations: int
-    ) -> QpSolution:
-        N, nh = self.N, self.nh
-        stage_w = w[: N * NS].reshape(N, NS)
-        dx = np.vstack([stage_w[:, :NX], w[N * NS : N * NS + NX]])
-        du = stage_w[:, NZ:]
-        mu = np.zeros((N + 1, nh))
-        if nh:
-            rows = self._obstacle_rows()
-            mu[1:] = lam_a[rows].reshape(N, nh)
-        grad = np.asarray(ca.mtimes(self._args["h"], w)).reshape(-1)
-        grad += np.asarray(self._args["g"]).reshape(-1) + lam_x
-        r = grad[self._x_rows].reshape(N + 1, NX)
-        pi = np.asarray(self._duals(r.T, *self._jacobians, mu.T)).T
-        return QpSolution(dx, du, pi, mu, iterations)
+        return QpSolution(out[0].T, out[1].T, out[2].T, out[3].T, iterations)
 
     def _obstacle_rows(self) -> np.ndarray:
         N, nh = self.N, self.nh
@@ -249,8 +266,9 @@ def _compiled(f: ca.Function, jit: bool) -> ca.Function:
     if not jit:
         return f
     opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}}
-    return ca.Function(f.name() + "_c", f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out(),
-                       opts)
+    return ca.Function(
+        f.name() + "_c", f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out(), opts
+    )
 
 
 def _stage_hessian(h: ca.SX) -> ca.SX:
@@ -261,15 +279,3 @@ def _stage_hessian(h: ca.SX) -> ca.SX:
         for j, bj in enumerate(ix):
             block[bi, bj] = h[i, j]
     return block
-
-
-def _block_nonzero_index(h_sp: ca.Sparsity, N: int) -> list[np.ndarray]:
-    """For stage k: nonzero positions of its (x, u) block entries, column-major order."""
-    ids = ca.DM(h_sp, np.arange(h_sp.nnz(), dtype=float))
-    ix = list(range(NX)) + list(range(NZ, NS))
-    index = []
-    for k in range(N):
-        cols = [k * NS + i for i in ix]
-        sub = np.asarray(ids[cols, cols]).astype(np.int64)
-        index.append(sub.T.ravel())
-    return index

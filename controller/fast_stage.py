@@ -35,8 +35,31 @@ def obstacle_count(config: NmpcConfig) -> int:
     return 0 if h is None else h.size1_out(0)
 
 
-def stage_function(config: NmpcConfig, rk4_steps: int) -> ca.Function:
-    """(x, u, pi, mu, r) -> (A, B, F, Hess_wL, grad_x l, grad_u l, h, dh/dx) for one interval."""
+def convexified(H: ca.SX, floor: float) -> ca.SX:
+    """Modified LDL' (Gill-Murray style): pivots d_j -> max(|d_j|, floor), then L D L'.
+
+    A block whose pivots are all >= floor (positive definite) comes back unchanged; otherwise
+    the negative curvature is mirrored. Symbolic, so it runs inside the compiled stage function.
+    """
+    n = H.size1()
+    L = [[ca.SX(0) for _ in range(n)] for _ in range(n)]
+    d = [ca.SX(0)] * n
+    for j in range(n):
+        dj = H[j, j] - sum((L[j][k] ** 2 * d[k] for k in range(j)), ca.SX(0))
+        d[j] = ca.fmax(ca.fabs(dj), floor)
+        L[j][j] = ca.SX(1)
+        for i in range(j + 1, n):
+            acc = H[i, j] - sum((L[i][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))
+            L[i][j] = acc / d[j]
+    Lm = ca.vertcat(*[ca.horzcat(*row) for row in L])
+    return ca.mtimes([Lm, ca.diag(ca.vertcat(*d)), Lm.T])
+
+
+def stage_function(config: NmpcConfig, rk4_steps: int, eig_floor: float) -> ca.Function:
+    """(x, u, pi, mu, r) -> (A, B, F, Hess_wL, grad_x l, grad_u l, h, dh/dx) for one interval.
+
+    Hess_wL is convexified (see `convexified`) so HPIPM's Riccati recursion is well posed.
+    """
     F = rk4(model_function(config), config.Ts, rk4_steps)
     cost = stage_cost(config)
     nh = obstacle_count(config)
@@ -53,7 +76,7 @@ def stage_function(config: NmpcConfig, rk4_steps: int) -> ca.Function:
             ca.jacobian(x_next, x),
             ca.jacobian(x_next, u),
             x_next,
-            ca.densify(ca.hessian(lagrangian, w)[0]),
+            ca.densify(convexified(ca.hessian(lagrangian, w)[0], eig_floor)),
             ca.gradient(cost(x, r, u), x),
             ca.gradient(cost(x, r, u), u),
             h,
