@@ -1,0 +1,141 @@
+"""The gateway logic with an injected clock: engage sequence, timeouts, off frames, liveliness."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from contract import Command
+from gateway.codec import CanCodec
+from gateway.core import CoreConfig, Emission, GatewayCore
+from gateway.frames import ArticulatedCmd, ArticulatedState
+
+CODEC = CanCodec()
+CYCLE = 0.05
+
+
+def commands_in(emission: Emission) -> list[ArticulatedCmd]:
+    frames = [CODEC.decode(m) for m in emission.messages]
+    return [f for f in frames if isinstance(f, ArticulatedCmd)]
+
+
+def cmd(seq: int, t: float, u: tuple[float, float, float] = (1.0, 0.1, -0.1)) -> Command:
+    return Command(seq=seq, t=t, u=u)
+
+
+def test_lockstep_first_command_goes_out_at_once_with_the_whole_handshake() -> None:
+    core = GatewayCore()
+    core.set_alive(0.0, True)
+    emission = core.on_command(0.0, cmd(0, 0.0), lockstep=True)
+    frames = commands_in(emission)
+    assert [f.mode for f in frames] == ["off", "armed", "engaged"]
+    assert [f.counter for f in frames] == [0, 1, 2] and emission.cmd_counter == 2
+    assert (frames[-1].v_f, frames[-1].omega1, frames[-1].omega2) == pytest.approx((1, 0.1, -0.1))
+    assert emission.command_seq == 0
+    ids = {m.arbitration_id for m in emission.messages}
+    assert ids == set(CODEC.gateway_ids)  # GSC, MSSC, heartbeat ride along when due
+    nxt = commands_in(core.on_command(0.1, cmd(1, 0.1), lockstep=True))
+    assert [f.mode for f in nxt] == ["engaged"] and nxt[0].counter == 3
+
+
+def test_realtime_cycles_walk_the_sequence_and_repeat_the_latest_command() -> None:
+    core = GatewayCore()
+    assert [f.mode for f in commands_in(core.cycle(0.0))] == ["off"]  # no controller yet
+    core.set_alive(0.01, True)
+    core.on_command(0.02, cmd(0, 0.0), lockstep=False)
+    modes = [commands_in(core.cycle(0.05 * k))[0].mode for k in range(1, 5)]
+    assert modes == ["armed", "engaged", "engaged", "engaged"]
+
+
+@pytest.mark.parametrize("lockstep", [False, True])
+def test_no_command_for_200_ms_gives_off_frames_within_200_ms_plus_one_cycle(
+    lockstep: bool,
+) -> None:
+    core = GatewayCore()
+    core.set_alive(0.0, True)
+    step = 0.1 if lockstep else CYCLE
+    t, last_command = 0.0, 0.0
+    for k in range(5):
+        t = k * step
+        core.on_command(t, cmd(k, t), lockstep=lockstep)
+        core.cycle(t) if not lockstep else None
+        last_command = t
+    first_off = None
+    for k in range(5, 20):
+        t = k * step
+        emission = core.on_tick(t) if lockstep else core.cycle(t)
+        modes = [f.mode for f in commands_in(emission)]
+        if "off" in modes and first_off is None:
+            first_off = t
+            frame = commands_in(emission)[0]
+            assert (frame.v_f, frame.omega1, frame.omega2) == (0.0, 0.0, 0.0)
+            assert frame.stop_reason == "command_timeout"
+        if first_off is not None:
+            assert modes == ["off"], "never silence, never resume"
+    assert first_off is not None
+    assert 0.2 < first_off - last_command <= 0.2 + step + 1e-9
+
+
+def test_liveliness_loss_sends_off_at_once_and_reengages_only_through_a_fresh_sequence() -> None:
+    core = GatewayCore()
+    core.set_alive(0.0, True)
+    for k in range(3):
+        core.on_command(0.1 * k, cmd(k, 0.1 * k), lockstep=True)
+    lost = commands_in(core.set_alive(0.25, False))
+    assert [(f.mode, f.stop_reason) for f in lost] == [("off", "controller_lost")]
+    # a stale command of the dead controller is not resumed, even inside the timeout window
+    assert core.on_command(0.25, cmd(3, 0.25), lockstep=True).messages == ()
+    assert core.counts.commands_rejected == 1
+    core.set_alive(0.3, True)
+    frames = commands_in(core.on_command(0.3, cmd(4, 0.3), lockstep=True))
+    assert [f.mode for f in frames] == ["armed", "engaged"]  # the off frame just went out
+
+
+def test_commands_without_the_liveliness_token_never_reach_can() -> None:
+    core = GatewayCore()
+    for k in range(5):
+        assert core.on_command(0.1 * k, cmd(k, 0.1 * k), lockstep=True).messages == ()
+        assert all(f.mode == "off" for f in commands_in(core.on_tick(0.1 * k)))
+    assert core.counts.commands_rejected == 5
+
+
+def test_stale_repeated_and_non_finite_commands_are_refused() -> None:
+    core = GatewayCore()
+    core.set_alive(0.0, True)
+    core.on_command(0.0, cmd(0, 0.0), lockstep=True)
+    assert core.on_command(0.0, cmd(0, 0.0), lockstep=True).messages == ()  # replayed seq
+    assert core.on_command(0.5, cmd(1, 0.1), lockstep=True).messages == ()  # t far behind clock
+    nan = core.on_command(0.1, cmd(2, 0.1, (math.nan, 0.0, 0.0)), lockstep=True)
+    assert nan.messages == ()
+    assert core.counts.commands_rejected == 3 and "non-finite" in core.last_error
+
+
+def test_clamped_commands_are_counted_once_and_flagged() -> None:
+    core = GatewayCore()
+    core.set_alive(0.0, True)
+    emission = core.on_command(0.0, cmd(0, 0.0, (9.0, 0.0, 0.0)), lockstep=True)
+    assert emission.clamped == ("FrontSpeed",) and core.counts.clamped == 1
+    assert commands_in(emission)[-1].v_f == 2.5
+
+
+def test_an_ecu_fault_report_restarts_the_handshake_after_the_holdoff() -> None:
+    core = GatewayCore(CoreConfig(reengage_holdoff_s=0.25))
+    core.set_alive(0.0, True)
+    core.on_command(0.0, cmd(0, 0.0), lockstep=True)
+    fault = CODEC.encode(ArticulatedState("fault", "bad_crc", 0.0, 0.0, 1.0)).message
+    core.on_frame(0.1, fault)  # in flight from before the engage: ignored
+    assert core.counts.reengages == 0
+    status = core.on_frame(0.3, fault)
+    assert status is not None and status.state == "fault" and status.exit_code == "bad_crc"
+    frames = commands_in(core.on_command(0.4, cmd(4, 0.4), lockstep=True))
+    assert [f.mode for f in frames] == ["off", "armed", "engaged"]
+
+
+def test_gsc_curvature_follows_the_command_and_the_measured_angles() -> None:
+    core = GatewayCore()
+    core.set_alive(0.0, True)
+    emission = core.on_command(0.0, cmd(0, 0.0, (1.0, 0.0, 0.1)), lockstep=True)
+    gsc = [CODEC.decode(m) for m in emission.messages if m.arbitration_id == CODEC.gsc.frame_id]
+    # gamma = phi = 0: theta_r_dot = 0, so kappa = (omega1 + omega2) / v_f = 0.1 1/m
+    assert gsc[0].curvature == pytest.approx(0.1, abs=2.5e-4) and gsc[0].intended_to_steer
