@@ -12,6 +12,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "sil.commands.closed_loop",
     "sil.commands.controller",
     "sil.commands.gateway",
+    "sil.commands.run",
 )
 
 

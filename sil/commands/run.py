@@ -1,0 +1,68 @@
+"""`tractor-sil run`: the main job — a scenario through the whole FMU -> Zenoh -> NMPC -> CAN loop."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from contract import ContractError
+from controller.config import CONTROLLER_MODELS, SOLVERS
+from controller.service import SCENARIOS
+from sil.commands.common import setup_logging
+from sil.report import write_report
+from sil.runner import RunConfig, RunError, run_sil
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "run", help="run the SIL loop (default: the paper's field, trailer-aware NMPC, embedded)"
+    )
+    p.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
+    p.add_argument("--controller", choices=CONTROLLER_MODELS, default="trailer")
+    p.add_argument("--solver", choices=SOLVERS, default="fast")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument(
+        "--layout",
+        choices=("inline", "processes"),
+        default="inline",
+        help="controller and gateway as threads here, or as child processes",
+    )
+    p.add_argument("--steps", type=int, help="number of Ts steps (default: whole scenario)")
+    p.add_argument("--horizon", type=int, default=60, help="NMPC horizon N")
+    p.add_argument("--can-interface", default="virtual", help="python-can interface")
+    p.add_argument("--can-channel", help="CAN channel (default: a fresh virtual channel)")
+    p.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/)")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("-v", "--verbose", action="store_true")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    setup_logging(args.verbose)
+    out = args.out or Path("runs") / time.strftime(f"%Y%m%d-%H%M%S-{args.controller}")
+    config = RunConfig(
+        out=out,
+        scenario=args.scenario,
+        controller=args.controller,
+        solver=args.solver,
+        mode=args.mode,
+        layout=args.layout,
+        steps=args.steps,
+        horizon=args.horizon,
+        can_interface=args.can_interface,
+        can_channel=args.can_channel,
+        progress=not args.no_progress,
+    )
+    try:
+        result = run_sil(config)
+    except (RunError, ContractError, ValueError, OSError) as exc:
+        print(f"tractor-sil run: {exc}", file=sys.stderr)
+        return 2
+    report = write_report(result.out, result.metrics, config)
+    print(report.read_text())
+    print(f"outputs in {result.out.resolve()}")
+    print(json.dumps({"exit": result.metrics["exit"]}))
+    return 0 if result.exit_reason == "completed" else 1

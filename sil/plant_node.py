@@ -1,0 +1,176 @@
+"""The plant side of the loop: the FMU through fmpy plus the virtual tractor ECU on the CAN bus.
+
+Each step k (sim time t = k·Ts): publish `plant/state` seq k; in lockstep, wait (wall-clock
+deadline) for the gateway's ack that the frames of command k are on the bus and let the ECU read
+them; the ECU's receiver rules give the FMU inputs; step the FMU by Ts; report ArticulatedState.
+A command that misses its deadline is lost: the ECU keeps its last one until its own timeout,
+which runs in sim time."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import can
+import numpy as np
+import zenoh
+
+from contract import ContractError, KeySpace, PlantState, decode, encode, encoding, loopback
+from contract.mailbox import Mailbox
+from contract.zenoh_session import open_session
+from gateway.ack import GatewayAck, ack_key
+from gateway.bus import BusConfig, open_bus
+from gateway.codec import CanCodec
+from gateway.ecu_rules import EcuOutput, EcuRulesConfig
+from sil.fmu_plant import FmuPlant
+from sil.virtual_ecu import VirtualEcu
+
+log = logging.getLogger("tractor_sil.plant")
+Mode = Literal["lockstep", "realtime"]
+
+
+@dataclass(frozen=True)
+class PlantNodeConfig:
+    keys: KeySpace = field(default_factory=KeySpace)
+    zenoh_config: str | Path = field(default_factory=lambda: loopback(None))
+    allow_remote: bool = False
+    bus: BusConfig = field(default_factory=BusConfig)
+    mode: Mode = "lockstep"
+    Ts: float = 0.1
+    deadline_s: float = 2.0  # lockstep: wall time to wait for the command of a step
+    params: Mapping[str, float] = field(default_factory=dict)  # FMU parameters
+    initial: Mapping[str, float] = field(default_factory=dict)  # start pose by state name
+    noise_std: tuple[float, ...] = (0.0,) * 6  # measurement noise per state (m, rad)
+    latency_steps: int = 0  # the published measurement is this many steps old
+    seed: int = 0
+    ecu: EcuRulesConfig = field(default_factory=EcuRulesConfig)
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("lockstep", "realtime"):
+            raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
+        if not (self.Ts > 0 and self.deadline_s > 0):
+            raise ValueError("Ts and deadline_s must be > 0")
+        if len(self.noise_std) != 6 or any(not s >= 0 for s in self.noise_std):
+            raise ValueError("noise_std needs 6 finite values >= 0")
+        if not isinstance(self.latency_steps, int) or self.latency_steps < 0:
+            raise ValueError("latency_steps must be an integer >= 0")
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """What happened in one step: the true state at t, what was published, what was applied."""
+
+    seq: int
+    t: float
+    x_true: np.ndarray
+    outputs: dict[str, float]
+    x_published: np.ndarray
+    applied: EcuOutput
+    acked: bool  # lockstep: the command of this step reached the bus in time
+
+
+class PlantNode:
+    """Own Zenoh session, own FMU, own CAN bus handle (or an injected one, owned by the caller)."""
+
+    def __init__(
+        self, config: PlantNodeConfig, *, fmu: Path | None = None, bus: can.BusABC | None = None
+    ) -> None:
+        self.config = config
+        self.deadline_misses = 0
+        self.last_gateway_counts: dict[str, int] = {}  # from the gateway's latest ack
+        self._rng = np.random.default_rng(config.seed)
+        self._history: list[np.ndarray] = []
+        self._u_applied = (0.0, 0.0, 0.0)
+        self.plant = FmuPlant(fmu, params=config.params, initial=config.initial)
+        try:
+            self._own_bus = bus is None
+            codec = CanCodec()
+            self.ecu_bus = bus if bus is not None else open_bus(config.bus, [codec.cmd.frame_id])
+            self.ecu = VirtualEcu(self.ecu_bus, config.ecu, codec)
+            self.session = open_session(config.zenoh_config, allow_remote=config.allow_remote)
+        except BaseException:
+            self.plant.close()
+            raise
+        self._acks: Mailbox[bytes] = Mailbox(64)
+        self._ack_sub = self.session.declare_subscriber(
+            ack_key(config.keys), lambda sample: self._acks.put(sample.payload.to_bytes())
+        )
+        self._state_pub = self.session.declare_publisher(
+            config.keys.plant_state,
+            encoding=encoding(PlantState),
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=zenoh.Priority.REAL_TIME,
+            express=True,
+        )
+        self._token = self.session.liveliness().declare_token(config.keys.alive("plant"))
+
+    def step(self, k: int) -> StepRecord:
+        """One sample; raises sil.fmu_plant.FmuError if the FMU refuses (the caller stops)."""
+        t = k * self.config.Ts
+        x_true = self.plant.state()
+        outputs = self.plant.outputs()
+        x_pub = self._measure(x_true)
+        self._state_pub.put(
+            encode(PlantState(seq=k, t=t, x=tuple(map(float, x_pub)), u_applied=self._u_applied))
+        )
+        acked = self._receive_command(k, t)
+        applied = self.ecu.inputs(t)
+        self.plant.set_inputs(applied.v_f, applied.omega1, applied.omega2)
+        self.plant.do_step(self.config.Ts)
+        self._u_applied = (applied.v_f, applied.omega1, applied.omega2)
+        after = self.plant.outputs()
+        self.ecu.send_state(t, after["gamma"], after["phi"], applied.v_f)
+        return StepRecord(k, t, x_true, outputs, x_pub, applied, acked)
+
+    def _receive_command(self, k: int, t: float) -> bool:
+        if self.config.mode == "realtime":
+            self.ecu.receive(t)
+            return True
+        ack = self._wait_ack(k)
+        if ack is None:
+            self.deadline_misses += 1
+            self.ecu.receive(t)  # whatever is there; the ECU's sim-time timeout does the rest
+            return False
+        self.ecu.receive(t, until_counter=ack.counter, timeout=self.config.deadline_s)
+        return True
+
+    def _wait_ack(self, k: int) -> GatewayAck | None:
+        deadline = time.monotonic() + self.config.deadline_s
+        while (left := deadline - time.monotonic()) > 0:
+            payload = self._acks.get(left)
+            if payload is None:
+                return None
+            try:
+                ack = decode(payload, GatewayAck)
+            except ContractError as exc:
+                log.error("plant: ignored a malformed gateway ack: %s", exc)
+                continue
+            self.last_gateway_counts = dict(ack.counts)
+            if ack.seq == k:
+                return ack
+            # acks of earlier steps arrive late after a missed deadline: stale, dropped
+        return None
+
+    def _measure(self, x_true: np.ndarray) -> np.ndarray:
+        noisy = x_true + self._rng.normal(0.0, 1.0, 6) * np.asarray(self.config.noise_std)
+        self._history.append(noisy)
+        lag = self.config.latency_steps
+        if len(self._history) > lag + 1:
+            self._history.pop(0)
+        return self._history[0]
+
+    def close(self) -> None:
+        self.session.close()  # undeclares the token, publisher and subscriber with it
+        if self._own_bus:
+            self.ecu_bus.shutdown()
+        self.plant.close()
+
+    def __enter__(self) -> PlantNode:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,145 @@
+"""What a run keeps: every Zenoh sample of the vehicle (MCAP, plus the commands for the metrics)
+and every CAN frame (candump .log and BLF through python-can's writers, decoded signals in MCAP)."""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+from collections.abc import Callable
+from pathlib import Path
+
+import can
+import cantools
+import zenoh
+
+from contract import Command, ContractError, KeySpace, decode
+from contract.mailbox import Mailbox
+from gateway.bus import BusConfig, open_bus
+from gateway.codec import DEFAULT_DBC
+from sil.mcap_log import McapLog
+
+log = logging.getLogger("tractor_sil.recorder")
+
+
+class ZenohRecorder:
+    """Subscribes `<root>/**`: each sample goes to MCAP under its key; commands are kept by seq."""
+
+    def __init__(self, session: zenoh.Session, keys: KeySpace, mcap: McapLog) -> None:
+        self.keys, self.mcap = keys, mcap
+        self.commands: dict[int, Command] = {}
+        self.samples = 0
+        self.undecodable = 0
+        self._box: Mailbox[tuple[str, bytes]] = Mailbox(100_000)
+        self._stop = threading.Event()
+        self._sub = session.declare_subscriber(
+            f"{keys.root}/**",
+            lambda s: self._box.put((str(s.key_expr), s.payload.to_bytes())),
+        )
+        self._thread = threading.Thread(target=self._drain, name="zenoh-recorder", daemon=True)
+        self._thread.start()
+
+    def _drain(self) -> None:
+        while not (self._stop.is_set() and len(self._box) == 0):
+            for key, payload in self._box.get_all(0.05):
+                self._record(key, payload)
+
+    def _record(self, key: str, payload: bytes) -> None:
+        self.samples += 1
+        try:
+            message = json.loads(payload)
+            if not isinstance(message, dict):
+                raise ValueError("not an object")
+        except ValueError:
+            self.undecodable += 1
+            return
+        topic = key.removeprefix(self.keys.root + "/")
+        t = message.get("t", 0.0)
+        self.mcap.write(topic, str(message.get("type", topic)), message, t if _number(t) else 0.0)
+        if key == self.keys.nmpc_cmd:
+            try:
+                command = decode(payload, Command)
+            except ContractError:
+                self.undecodable += 1
+                return
+            self.commands[command.seq] = command
+
+    def close(self) -> None:
+        self._sub.undeclare()
+        self._stop.set()
+        self._thread.join(timeout=10.0)
+
+
+def _number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and value == value
+
+
+class CanRecorder(can.Listener):
+    """Its own handle on the bus, unfiltered: what a `candump -L any` beside the tractor sees.
+
+    `sim_time()` maps the moment a frame is seen to sim time for MCAP (files keep bus time)."""
+
+    def __init__(
+        self, bus: BusConfig, out_dir: Path, mcap: McapLog, sim_time: Callable[[], float]
+    ) -> None:
+        self.db = cantools.database.load_file(str(DEFAULT_DBC))
+        self.mcap, self.sim_time = mcap, sim_time
+        self.frames = 0
+        self.paths = {"candump": out_dir / "can.log", "blf": out_dir / "can.blf"}
+        self._bus = open_bus(bus, [])
+        self._writers = [
+            can.CanutilsLogWriter(self.paths["candump"]),
+            can.BLFWriter(self.paths["blf"]),
+        ]
+        listeners = [self, *(_OnChannel(w) for w in self._writers)]
+        self._notifier = can.Notifier(self._bus, listeners, timeout=0.05)
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self.frames += 1
+        t = self.sim_time()
+        try:
+            message = self.db.get_message_by_frame_id(msg.arbitration_id)
+            signals = message.decode(bytes(msg.data), decode_choices=True)
+        except (KeyError, ValueError, cantools.database.DecodeError) as exc:
+            self.mcap.write("can/undecoded", "can_raw", _raw(msg, str(exc)), t)
+            return
+        values = {k: (v if isinstance(v, int | float) else str(v)) for k, v in signals.items()}
+        self.mcap.write(f"can/{message.name}", message.name, {"t": t, **values}, t)
+
+    def close(self) -> None:
+        self._notifier.stop()
+        for writer in self._writers:
+            writer.stop()
+        self._bus.shutdown()
+
+
+class _OnChannel(can.Listener):
+    """Log every frame as channel 0 / can0: the in-process channel name means nothing to a
+    log reader (and BLF stores channels as small integers)."""
+
+    def __init__(self, writer: can.Listener) -> None:
+        self.writer = writer
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self.writer.on_message_received(_with_channel(msg))
+
+
+def _with_channel(msg: can.Message) -> can.Message:
+    return can.Message(
+        timestamp=msg.timestamp,
+        arbitration_id=msg.arbitration_id,
+        is_extended_id=msg.is_extended_id,
+        is_remote_frame=msg.is_remote_frame,
+        is_error_frame=msg.is_error_frame,
+        is_fd=msg.is_fd,
+        bitrate_switch=msg.bitrate_switch,
+        error_state_indicator=msg.error_state_indicator,
+        dlc=msg.dlc,
+        data=msg.data,
+        channel=0,
+        is_rx=msg.is_rx,
+    )
+
+
+def _raw(msg: can.Message, reason: str) -> dict[str, object]:
+    return {"id": msg.arbitration_id, "data": bytes(msg.data).hex(), "reason": reason}

@@ -1,0 +1,380 @@
+"""The whole loop: FMU plant + virtual ECU -> Zenoh -> NMPC -> Zenoh -> gateway -> CAN -> ECU.
+
+Every component has its own Zenoh session on explicit loopback endpoints (a full mesh of peers,
+no router), and the gateway and the ECU share a python-can bus. `inline` runs controller and
+gateway as threads of this process; `processes` runs them as `tractor-sil controller|gateway`
+child processes (then the CAN bus must cross processes: socketcan, or the tcphub interface)."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from contract import Command, KeySpace, loopback
+from contract.zenoh_session import open_session
+from controller.config import NmpcConfig
+from controller.model import STATE_NAMES
+from controller.reference import ReferencePath
+from controller.service import NmpcService, scenario_reference
+from gateway.bridge import Gateway, GatewayConfig
+from gateway.bus import BusConfig
+from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
+from sil.fmu_plant import FmuError
+from sil.mcap_log import McapLog
+from sil.metrics import compute_metrics
+from sil.plant_node import PlantNode, PlantNodeConfig
+from sil.ports import free_loopback_ports
+from sil.progress import Progress
+from sil.recorders import CanRecorder, ZenohRecorder
+
+log = logging.getLogger("tractor_sil.run")
+Layout = Literal["inline", "processes"]
+READY_TIMEOUT_S = 60.0
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    out: Path
+    scenario: str = "paper-field"
+    controller: str = "trailer"
+    solver: str = "fast"
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    layout: Layout = "inline"
+    steps: int | None = None  # default: the whole reference plus a stop tail
+    horizon: int = 60
+    can_interface: str = "virtual"
+    can_channel: str | None = None  # default: a fresh channel name per run (virtual)
+    deadline_s: float = 2.0
+    vehicle_id: str = "sil"
+    noise_std: tuple[float, ...] = (0.0,) * 6
+    latency_steps: int = 0
+    fmu_params: dict[str, float] = field(default_factory=dict)
+    progress: bool = True
+
+
+@dataclass
+class RunResult:
+    metrics: dict
+    out: Path
+    exit_reason: str
+
+
+class RunError(RuntimeError):
+    """The run could not start (bad output folder, missing FMU, a component did not come up)."""
+
+
+def run_sil(config: RunConfig) -> RunResult:
+    out = prepare_output_dir(config.out)
+    nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon)
+    reference = scenario_reference(config.scenario, nmpc.Ts)
+    steps = config.steps or len(reference) + round(STOP_TAIL_S / nmpc.Ts)
+    if steps < 1:
+        raise RunError(f"steps must be >= 1, got {steps}")
+    keys = KeySpace(vehicle_id=config.vehicle_id)
+    bus = BusConfig(
+        config.can_interface, config.can_channel or f"tractor-sil-{uuid.uuid4().hex[:8]}"
+    )
+    ports = dict(
+        zip(("plant", "controller", "gateway", "recorder"), free_loopback_ports(4), strict=True)
+    )
+    with ExitStack() as stack:
+        mcap = stack.enter_context(McapLog(out / "run.mcap"))
+        plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, reference))
+        recorder = _recorder(stack, keys, ports, mcap)
+        can_log = CanRecorder(bus, out, mcap, lambda: plant.plant.time)
+        stack.callback(can_log.close)
+        gateway = _start_components(stack, config, nmpc, keys, bus, ports)
+        _wait_ready(plant, keys)
+        loop = _run_loop(plant, steps, reference, config.progress)
+    gateway_counts = gateway.stats() if gateway is not None else plant.last_gateway_counts
+    metrics = _metrics(loop, reference, recorder.commands, plant, gateway_counts, can_log.frames)
+    _write(out, loop, reference, recorder.commands, metrics, config)
+    return RunResult(metrics, out, loop.exit_reason)
+
+
+def prepare_output_dir(out: Path) -> Path:
+    """Create the folder and prove it is writable before anything runs (no silent loss later)."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"x" * 4096)
+        probe.unlink()
+    except OSError as exc:
+        raise RunError(f"output directory {out} is not writable: {exc}") from exc
+    return out
+
+
+# -- components -------------------------------------------------------------------------------
+def _mesh(ports: dict[str, int], name: str) -> str:
+    """Each session listens on its port and connects to the sessions listed before it."""
+    names = list(ports)
+    return loopback(ports[name], [ports[n] for n in names[: names.index(name)]])
+
+
+@contextmanager
+def _plant(
+    config: RunConfig,
+    keys: KeySpace,
+    bus: BusConfig,
+    ports: dict[str, int],
+    nmpc: NmpcConfig,
+    reference: ReferencePath,
+) -> Iterator[PlantNode]:
+    x0 = start_state(nmpc, reference)
+    node_config = PlantNodeConfig(
+        keys=keys,
+        zenoh_config=_mesh(ports, "plant"),
+        bus=bus,
+        mode=config.mode,
+        Ts=nmpc.Ts,
+        deadline_s=config.deadline_s,
+        params=config.fmu_params,
+        initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
+        noise_std=config.noise_std,
+        latency_steps=config.latency_steps,
+    )
+    node = PlantNode(node_config)
+    try:
+        yield node
+    finally:
+        node.close()
+
+
+def _recorder(
+    stack: ExitStack, keys: KeySpace, ports: dict[str, int], mcap: McapLog
+) -> ZenohRecorder:
+    session = open_session(_mesh(ports, "recorder"))
+    stack.callback(session.close)
+    recorder = ZenohRecorder(session, keys, mcap)
+    stack.callback(recorder.close)
+    return recorder
+
+
+def _start_components(
+    stack: ExitStack,
+    config: RunConfig,
+    nmpc: NmpcConfig,
+    keys: KeySpace,
+    bus: BusConfig,
+    ports: dict[str, int],
+) -> Gateway | None:
+    """Controller and gateway, as threads (returns the gateway) or child processes (None)."""
+    if config.layout == "processes":
+        _spawn(stack, _controller_argv(config, ports, keys), "controller")
+        _spawn(stack, _gateway_argv(config, ports, keys, bus), "gateway")
+        return None
+    session = open_session(_mesh(ports, "controller"))
+    stack.callback(session.close)
+    service = NmpcService(session, nmpc, keys=keys, scenario=config.scenario).start()
+    stack.callback(service.close)
+    gateway = Gateway(
+        GatewayConfig(keys=keys, zenoh_config=_mesh(ports, "gateway"), bus=bus, clock=config.mode)
+    )
+    gateway.start()
+    stack.callback(gateway.stop)
+    return gateway
+
+
+def _component_argv(name: str, ports: dict[str, int], keys: KeySpace) -> list[str]:
+    names = list(ports)
+    argv = [sys.executable, "-m", "sil.cli", name, "--listen", str(ports[name])]
+    for other in names[: names.index(name)]:
+        argv += ["--connect", str(ports[other])]
+    return [*argv, "--prefix", keys.prefix, "--vehicle-id", keys.vehicle_id]
+
+
+def _controller_argv(config: RunConfig, ports: dict[str, int], keys: KeySpace) -> list[str]:
+    return [
+        *_component_argv("controller", ports, keys),
+        "--controller",
+        config.controller,
+        "--solver",
+        config.solver,
+        "--scenario",
+        config.scenario,
+        "--horizon",
+        str(config.horizon),
+    ]
+
+
+def _gateway_argv(
+    config: RunConfig, ports: dict[str, int], keys: KeySpace, bus: BusConfig
+) -> list[str]:
+    return [
+        *_component_argv("gateway", ports, keys),
+        "--interface",
+        bus.interface,
+        "--channel",
+        bus.channel,
+        "--clock",
+        config.mode,
+    ]
+
+
+def _spawn(stack: ExitStack, argv: list[str], name: str) -> subprocess.Popen[bytes]:
+    log.info("starting %s: %s", name, " ".join(argv))
+    process = subprocess.Popen(argv, stdin=subprocess.DEVNULL)
+    stack.callback(_terminate, process, name)
+    return process
+
+
+def _terminate(process: subprocess.Popen[bytes], name: str) -> None:
+    if process.poll() is None:
+        process.terminate()
+        try:
+            process.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            log.error("%s did not stop on SIGTERM; killing it", name)
+            process.kill()
+            process.wait()
+
+
+def _wait_ready(plant: PlantNode, keys: KeySpace) -> None:
+    """Both the controller's and the gateway's liveliness tokens are visible to the plant."""
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    missing = ["controller", "gateway"]
+    while missing and time.monotonic() < deadline:
+        missing = [c for c in missing if not _alive(plant, keys.alive(c))]
+        if missing:
+            time.sleep(0.05)
+    if missing:
+        raise RunError(f"component(s) {missing} did not come up within {READY_TIMEOUT_S:.0f} s")
+
+
+def _alive(plant: PlantNode, key: str) -> bool:
+    return any(r.ok is not None for r in plant.session.liveliness().get(key, timeout=1.0))
+
+
+# -- the loop ---------------------------------------------------------------------------------
+DISENGAGED_STOP_S = 2.0  # a run ends once the ECU has been disengaged and at rest this long
+
+
+@dataclass
+class LoopLog:
+    records: list = field(default_factory=list)  # sil.plant_node.StepRecord per step
+    wall_s: float = 0.0
+    exit_reason: str = "completed"
+
+
+def _run_loop(plant: PlantNode, steps: int, reference: ReferencePath, show: bool) -> LoopLog:
+    loop = LoopLog()
+    progress = Progress(steps, plant.config.Ts, enabled=show)
+    engaged_once, idle_since = False, None
+    start = time.perf_counter()
+    try:
+        for k in range(steps):
+            record = plant.step(k)
+            loop.records.append(record)
+            progress.update(k, time.perf_counter() - start, _cross_track(record, reference, k))
+            engaged_once |= record.applied.engaged
+            idle = engaged_once and not record.applied.engaged and abs(record.applied.v_f) < 1e-9
+            idle_since = (idle_since if idle_since is not None else record.t) if idle else None
+            if idle_since is not None and record.t - idle_since >= DISENGAGED_STOP_S:
+                loop.exit_reason = record.applied.exit_code
+                break
+    except FmuError as exc:
+        loop.exit_reason = f"fmu_error: {exc}"
+        log.error(
+            "plant FMU failed at step %d: %s (outputs so far are kept)", len(loop.records), exc
+        )
+    except KeyboardInterrupt:
+        loop.exit_reason = "interrupted"
+    finally:
+        loop.wall_s = time.perf_counter() - start
+        progress.close()
+    return loop
+
+
+def _cross_track(record: object, reference: ReferencePath, k: int) -> float:
+    i = min(k, len(reference) - 1)
+    return float(np.hypot(*(record.x_true[:2] - reference.xy[i])))  # type: ignore[attr-defined]
+
+
+@dataclass(frozen=True)
+class _Applied:
+    """A logged step in the closed loop's log format: what the ECU applied, and why."""
+
+    u: np.ndarray
+    mode: str
+    status: str
+    solve_ms: float
+    iterations: int = 0
+
+
+def _as_log(loop: LoopLog, commands: dict[int, Command]) -> ClosedLoopLog:
+    log_ = ClosedLoopLog()
+    for r in loop.records:
+        cmd = commands.get(r.seq)
+        applied = _Applied(
+            np.array([r.applied.v_f, r.applied.omega1, r.applied.omega2]),
+            cmd.mode if cmd else "missing",
+            f"ecu={r.applied.state}/{r.applied.exit_code} solver={cmd.solver_status if cmd else '-'}",
+            cmd.solve_ms if cmd else math.nan,
+        )
+        log_.record(r.t, r.x_true, r.outputs, applied)  # type: ignore[arg-type]
+    return log_
+
+
+def _metrics(
+    loop: LoopLog,
+    reference: ReferencePath,
+    commands: dict[int, Command],
+    plant: PlantNode,
+    gateway_counts: dict[str, int],
+    frames_on_bus: int,
+) -> dict:
+    if not loop.records:
+        raise RunError(f"the run produced no step ({loop.exit_reason})")
+    time_ = np.array([r.t for r in loop.records])
+    trailer = np.array([r.x_true[:2] for r in loop.records])
+    solve_ms = np.array([commands[r.seq].solve_ms for r in loop.records if r.seq in commands])
+    failures = sum(1 for c in commands.values() if c.mode != "track")
+    metrics = compute_metrics(
+        reference, time_, trailer, solve_ms, failures, steps=len(loop.records)
+    )
+    sim_s = len(loop.records) * plant.config.Ts
+    metrics["timing"]["realtime_factor"] = sim_s / loop.wall_s if loop.wall_s > 0 else None
+    metrics["timing"]["wall_s"] = loop.wall_s
+    ecu = plant.ecu.counts
+    metrics["link"] = {
+        "frames_sent": int(gateway_counts.get("frames_sent", 0)),
+        "frames_received": int(ecu.frames_received),
+        "frames_rejected": int(ecu.frames_rejected + gateway_counts.get("frames_rejected", 0)),
+        "deadline_misses": int(plant.deadline_misses + gateway_counts.get("deadline_misses", 0)),
+        "commands_missing": int(sum(1 for r in loop.records if r.seq not in commands)),
+        "frames_on_bus": int(frames_on_bus),
+        "gateway": {k: int(v) for k, v in gateway_counts.items()},
+    }
+    last = loop.records[-1].applied
+    metrics["exit"] = {
+        "reason": loop.exit_reason,
+        "ecu_state": last.state,
+        "ecu_exit_code": last.exit_code,
+    }
+    return metrics
+
+
+def _write(
+    out: Path,
+    loop: LoopLog,
+    reference: ReferencePath,
+    commands: dict[int, Command],
+    metrics: dict,
+    config: RunConfig,
+) -> None:
+    info = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(config).items()}
+    write_outputs(out, _as_log(loop, commands), reference, metrics, {"run": info})
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
