@@ -176,3 +176,21 @@ def test_counter_check_accepts_steps_up_to_max_delta_and_flags_repeats_and_jumps
     assert verdicts == ["first", "ok", "ok", "ok", "repeated", "jump"]
     check.resync()
     assert check.check(11) == "first"
+
+
+def test_bus_filters_are_exact_29_bit_matches_and_a_missing_socketcan_fails_clearly() -> None:
+    import socket
+
+    from gateway.bus import BusConfig, open_bus, receive_filters
+
+    assert receive_filters([0x0CFF11F0]) == [
+        {"can_id": 0x0CFF11F0, "can_mask": 0x1FFFFFFF, "extended": True}
+    ]
+    if hasattr(socket, "AF_CAN"):
+        try:
+            socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
+            return  # a real CAN stack: covered by tests/socketcan
+        except OSError:
+            pass
+    with pytest.raises(can.CanInitializationError, match="socketcan:vcan0"):
+        open_bus(BusConfig("socketcan", "vcan0"), [0x0CFF11F0])
