@@ -25,7 +25,7 @@ from controller.solver_api import NmpcSolver, SolveResult
 # Solvers by name, "module:callable(config) -> NmpcSolver", imported on first use.
 SOLVER_REGISTRY: dict[str, str | Callable[[NmpcConfig], NmpcSolver]] = {
     "baseline": "controller.baseline:BaselineSolver",
-    "fast": "controller.fast:FastNmpc",
+    "fast": "controller.fast:FastSolver",
 }
 
 POSITION_LIMIT = 1e5  # m; anything farther is a corrupt measurement, not a field

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
+from controller.guidance import Guidance
 from sil.closed_loop import (
     SCENARIOS,
     metrics_for,
@@ -17,7 +18,7 @@ from sil.closed_loop import (
     start_state,
     write_outputs,
 )
-from sil.fmu_plant import FmuPlant
+from sil.fmu_plant import FmuError, FmuPlant
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -68,8 +69,13 @@ def run(args: argparse.Namespace) -> int:
     vehicle = config.vehicle
     params = {"L_f": vehicle.L_f, "L_r": vehicle.L_r, "d1": vehicle.d1, "d2": vehicle.d2}
     started = time.perf_counter()
-    with FmuPlant(args.fmu, params=params, initial=initial) as plant:
-        log = run_closed_loop(config, reference, plant, steps=args.steps)
+    try:
+        guidance = Guidance(config, reference)
+        with FmuPlant(args.fmu, params=params, initial=initial) as plant:
+            log = run_closed_loop(config, reference, plant, steps=args.steps, guidance=guidance)
+    except (ValueError, FileNotFoundError, FmuError) as exc:
+        print(f"closed-loop: {exc}", file=sys.stderr)
+        return 2
     wall_s = time.perf_counter() - started
     metrics = metrics_for(log, reference)
     info = {
