@@ -176,6 +176,11 @@ class TcpHubBus(can.BusABC):
             self._own_hub.stop()
             self._own_hub = None
 
+    @property
+    def owns_hub(self) -> bool:
+        """True if this bus started the hub it uses (``hub="auto"`` and none was listening)."""
+        return self._own_hub is not None
+
     def fileno(self) -> int:
         return self._sock.fileno()
 

@@ -63,9 +63,9 @@ def _check_id(arbitration_id: object, extended: bool) -> None:
         raise InvalidFrameError(f"arbitration id must be an int, got {arbitration_id!r}")
     limit = MAX_EXTENDED_ID if extended else MAX_STANDARD_ID
     if not 0 <= arbitration_id <= limit:
-        kind = "extended (29-bit)" if extended else "standard (11-bit)"
+        kind = "an extended (29-bit)" if extended else "a standard (11-bit)"
         raise InvalidFrameError(
-            f"arbitration id 0x{arbitration_id:X} out of range for a {kind} id (max 0x{limit:X})"
+            f"arbitration id 0x{arbitration_id:X} out of range for {kind} id (max 0x{limit:X})"
         )
 
 
