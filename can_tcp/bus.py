@@ -23,7 +23,7 @@ from can.typechecking import CanFilters
 
 from can_tcp.channel import check_loopback, parse_channel, resolve_ipv4
 from can_tcp.errors import MalformedRecordError
-from can_tcp.framing import RecordReader, encode
+from can_tcp.framing import GREETING, RecordReader, encode
 from can_tcp.hub import CanHub
 
 LOG = logging.getLogger(__name__)
@@ -209,7 +209,28 @@ def _checked_address(channel: Any, allow_remote: bool) -> tuple[str, int]:
 
 
 def _open_socket(host: str, port: int) -> socket.socket:
+    """Connect and wait for the hub's greeting (from then on the hub forwards frames to us)."""
     sock = socket.create_connection((host, port), timeout=CONNECT_TIMEOUT)
-    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    try:
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        greeting = _read_exactly(sock, len(GREETING))
+    except OSError as exc:
+        sock.close()
+        raise can.CanInitializationError(f"no greeting from CAN hub {host}:{port}: {exc}") from exc
+    if greeting != GREETING:
+        sock.close()
+        raise can.CanInitializationError(
+            f"{host}:{port} is not a tcphub hub of version {GREETING[-1]} (greeting {greeting!r})"
+        )
     sock.setblocking(False)
     return sock
+
+
+def _read_exactly(sock: socket.socket, size: int) -> bytes:
+    data = b""
+    while len(data) < size:
+        chunk = sock.recv(size - len(data))
+        if not chunk:
+            break
+        data += chunk
+    return data

@@ -11,6 +11,9 @@ Record = ``u16 body_length`` (little-endian) + body; body =
 | 7 | 8 | timestamp, f64, sender's wall clock (``time.time()``) |
 | 15 | n | data, n = body_length − 15, 0..64 |
 
+On accepting a client the hub first sends ``GREETING`` (``b"CANH"`` + version byte): a bus
+waits for it, so once its constructor returns the hub knows it and it sees every later frame.
+
 Bit 7 ("own frame") sent by a client asks the hub to echo the frame back to it; the hub sets it
 on that echo only, so the receiver knows the frame is its own (``is_rx=False``). Every record is
 fully validated on decode: a peer never receives a frame that ``encode`` would refuse.
@@ -28,6 +31,7 @@ from can.util import CAN_FD_DLC
 from can_tcp.errors import InvalidFrameError, MalformedRecordError
 
 VERSION = 1
+GREETING = b"CANH" + bytes([VERSION])
 PREFIX = struct.Struct("<H")
 HEADER = struct.Struct("<BBIBd")
 MAX_DATA = 64

@@ -23,7 +23,7 @@ from types import TracebackType
 
 from can_tcp.channel import DEFAULT_HOST, check_loopback, resolve_ipv4
 from can_tcp.errors import MalformedRecordError
-from can_tcp.framing import FLAGS_OFFSET, OWN, RecordReader, with_own_flag
+from can_tcp.framing import FLAGS_OFFSET, GREETING, OWN, RecordReader, with_own_flag
 
 LOG = logging.getLogger(__name__)
 READ_CHUNK = 65536
@@ -153,6 +153,7 @@ class CanHub:
         self._peers[sock] = peer
         assert self._selector is not None
         self._selector.register(sock, selectors.EVENT_READ, self._service)
+        self._enqueue(peer, GREETING)  # tells the client it is on the bus from now on
         LOG.info("CAN hub: client %s connected (%d clients)", peer.name, len(self._peers))
 
     def _service(self, sock: socket.socket, events: int) -> None:
