@@ -1,9 +1,12 @@
 """The whole loop: FMU plant + virtual ECU -> Zenoh -> NMPC -> Zenoh -> gateway -> CAN -> ECU.
 
 Every component has its own Zenoh session on explicit loopback endpoints (a full mesh of peers,
-no router), and the gateway and the ECU share a python-can bus. `inline` runs controller and
-gateway as threads of this process; `processes` runs them as `tractor-sil controller|gateway`
-child processes (then the CAN bus must cross processes: socketcan, or the tcphub interface)."""
+no router), and the gateway and the ECU share a python-can bus. Layouts:
+- `inline`: controller and gateway are threads of this process (virtual CAN bus by default);
+- `processes`: they are `tractor-sil controller|gateway` child processes; the CAN bus then has to
+  cross processes: socketcan (vcan0) where the kernel has it, else a loopback `tcphub` bus;
+- `external`: only the plant side runs here (`tractor-sil plant`); controller and gateway are
+  started elsewhere, on the Zenoh endpoints and CAN channel given."""
 
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ from typing import Literal
 
 import numpy as np
 
+from can_tcp import CanHub
 from contract import Command, KeySpace, loopback
 from contract.zenoh_session import open_session
 from controller.config import NmpcConfig
@@ -41,7 +45,7 @@ from sil.progress import Progress
 from sil.recorders import CanRecorder, ZenohRecorder
 
 log = logging.getLogger("tractor_sil.run")
-Layout = Literal["inline", "processes"]
+Layout = Literal["inline", "processes", "external"]
 READY_TIMEOUT_S = 60.0
 
 
@@ -63,6 +67,8 @@ class RunConfig:
     latency_steps: int = 0
     fmu_params: dict[str, float] = field(default_factory=dict)
     progress: bool = True
+    plant_zenoh: str | Path | None = None  # external layout: the plant's Zenoh config
+    allow_remote: bool = False
 
 
 @dataclass
@@ -84,16 +90,13 @@ def run_sil(config: RunConfig) -> RunResult:
     if steps < 1:
         raise RunError(f"steps must be >= 1, got {steps}")
     keys = KeySpace(vehicle_id=config.vehicle_id)
-    bus = BusConfig(
-        config.can_interface, config.can_channel or f"tractor-sil-{uuid.uuid4().hex[:8]}"
-    )
-    ports = dict(
-        zip(("plant", "controller", "gateway", "recorder"), free_loopback_ports(4), strict=True)
-    )
+    ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))
     with ExitStack() as stack:
+        bus = _bus(stack, config)
         mcap = stack.enter_context(McapLog(out / "run.mcap"))
         plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, reference))
-        recorder = _recorder(stack, keys, ports, mcap)
+        recorder = ZenohRecorder(plant.session, keys, mcap)  # the plant's session sees all
+        stack.callback(recorder.close)
         can_log = CanRecorder(bus, out, mcap, lambda: plant.plant.time)
         stack.callback(can_log.close)
         gateway = _start_components(stack, config, nmpc, keys, bus, ports)
@@ -136,7 +139,8 @@ def _plant(
     x0 = start_state(nmpc, reference)
     node_config = PlantNodeConfig(
         keys=keys,
-        zenoh_config=_mesh(ports, "plant"),
+        zenoh_config=config.plant_zenoh or _mesh(ports, "plant"),
+        allow_remote=config.allow_remote,
         bus=bus,
         mode=config.mode,
         Ts=nmpc.Ts,
@@ -153,14 +157,17 @@ def _plant(
         node.close()
 
 
-def _recorder(
-    stack: ExitStack, keys: KeySpace, ports: dict[str, int], mcap: McapLog
-) -> ZenohRecorder:
-    session = open_session(_mesh(ports, "recorder"))
-    stack.callback(session.close)
-    recorder = ZenohRecorder(session, keys, mcap)
-    stack.callback(recorder.close)
-    return recorder
+def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:
+    """The CAN bus of the run; for child processes without a channel given, a loopback hub."""
+    if config.can_channel is not None:
+        return BusConfig(config.can_interface, config.can_channel)
+    if config.layout == "processes" and config.can_interface in ("virtual", "tcphub"):
+        hub = CanHub().start()
+        stack.callback(hub.stop)
+        return BusConfig("tcphub", hub.channel)
+    if config.can_interface != "virtual":
+        raise RunError(f"--can-channel is needed with the {config.can_interface} interface")
+    return BusConfig("virtual", f"tractor-sil-{uuid.uuid4().hex[:8]}")
 
 
 def _start_components(
@@ -172,6 +179,8 @@ def _start_components(
     ports: dict[str, int],
 ) -> Gateway | None:
     """Controller and gateway, as threads (returns the gateway) or child processes (None)."""
+    if config.layout == "external":
+        return None
     if config.layout == "processes":
         _spawn(stack, _controller_argv(config, ports, keys), "controller")
         _spawn(stack, _gateway_argv(config, ports, keys, bus), "gateway")
