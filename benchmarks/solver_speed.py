@@ -22,7 +22,7 @@ sys.path.insert(0, str(REPO))
 
 from controller.baseline import BaselineSolver  # noqa: E402
 from controller.config import NmpcConfig  # noqa: E402
-from controller.fast import FastNmpc  # noqa: E402
+from controller.fast import FastSolver  # noqa: E402
 from controller.guidance import Guidance  # noqa: E402
 from controller.solver_api import SolveResult  # noqa: E402
 from sil.closed_loop import (  # noqa: E402
@@ -37,7 +37,7 @@ from sil.fmu_plant import FmuPlant  # noqa: E402
 class PhaseTimer:
     """Wraps the fast solver to keep its per-call preparation and feedback times."""
 
-    def __init__(self, solver: FastNmpc) -> None:
+    def __init__(self, solver: FastSolver) -> None:
         self.solver = solver
         self.prepare_ms: list[float] = []
         self.feedback_ms: list[float] = []
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.steps is not None and args.steps < 1:
         parser.error("--steps must be >= 1")
     config = NmpcConfig()
-    fast = PhaseTimer(FastNmpc(config.updated(solver="fast")))
+    fast = PhaseTimer(FastSolver(config.updated(solver="fast")))
     results = {
         "baseline": run("baseline", BaselineSolver(config), config, args.steps),
         "fast": run("fast", fast, config.updated(solver="fast"), args.steps),

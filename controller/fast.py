@@ -51,7 +51,7 @@ class FastOptions:
             raise ValueError(f"FastOptions.hpipm_mode unknown: {self.hpipm_mode!r}")
 
 
-class FastNmpc:
+class FastSolver:
     """NmpcSolver by RTI. `solve` = `prepare` + `feedback`; a caller may split them in time."""
 
     def __init__(self, config: NmpcConfig, options: FastOptions | None = None) -> None:
@@ -77,13 +77,24 @@ class FastNmpc:
         self._pi = np.zeros((self.N, NX))  # gap multipliers
         self._mu = np.zeros((self.N + 1, self._qp.nh))  # obstacle multipliers
 
+    def warm_start(self, x_plan: np.ndarray, u_plan: np.ndarray) -> None:
+        """Start the next solve from a given plan (e.g. another solver's), multipliers zero."""
+        x_plan = np.asarray(x_plan, dtype=float)
+        u_plan = np.asarray(u_plan, dtype=float)
+        if x_plan.shape != (self.N + 1, NX) or u_plan.shape != (self.N, NU):
+            raise ValueError(f"warm_start needs ({self.N + 1}, {NX}) and ({self.N}, {NU}) plans")
+        if not (_finite(x_plan) and _finite(u_plan)):
+            raise ValueError("warm_start: the plan must be finite")
+        self.reset()
+        self._x, self._u = x_plan.copy(), u_plan.copy()
+
     # -- the two phases ---------------------------------------------------------------------
 
     def prepare(self, x_ref: np.ndarray, u_prev: np.ndarray) -> None:
         """Linearise the guess against x_ref; u_prev (our own last command) is known already."""
         t0 = time.perf_counter()
         if self._x is None:
-            raise RuntimeError("FastNmpc.prepare needs a guess: call solve() first")
+            raise RuntimeError("FastSolver.prepare needs a guess: call solve() first")
         exact = self.options.hessian == "exact"
         pi = self._pi if exact else np.zeros_like(self._pi)
         mu = self._mu if exact else np.zeros_like(self._mu)
@@ -138,7 +149,7 @@ class FastNmpc:
         u_prev = np.asarray(u_prev, dtype=float).reshape(-1)
         if x0.shape != (NX,) or u_prev.shape != (NU,) or x_ref.shape != (self.N + 1, NX):
             raise ValueError(
-                f"FastNmpc.solve needs x0 ({NX},), x_ref ({self.N + 1}, {NX}), u_prev ({NU},); "
+                f"FastSolver.solve needs x0 ({NX},), x_ref ({self.N + 1}, {NX}), u_prev ({NU},); "
                 f"got {x0.shape}, {x_ref.shape}, {u_prev.shape}"
             )
         return x0, x_ref, u_prev
