@@ -14,8 +14,6 @@ import json
 import logging
 import math
 import os
-import subprocess
-import sys
 import time
 import uuid
 from collections.abc import Iterator
@@ -27,19 +25,18 @@ from typing import Literal
 import numpy as np
 
 from can_tcp import CanHub
-from contract import Command, KeySpace, loopback
-from contract.zenoh_session import open_session
+from contract import Command, KeySpace
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
 from controller.reference import ReferencePath
-from controller.service import NmpcService, scenario_reference
-from gateway.bridge import Gateway, GatewayConfig
+from controller.service import scenario_reference
 from gateway.bus import BusConfig
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
+from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.fmu_plant import FmuError
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
-from sil.plant_node import PlantNode, PlantNodeConfig
+from sil.plant_node import PlantNode, PlantNodeConfig, StepRecord
 from sil.ports import free_loopback_ports
 from sil.progress import Progress
 from sil.recorders import CanRecorder, ZenohRecorder
@@ -82,7 +79,31 @@ class RunError(RuntimeError):
     """The run could not start (bad output folder, missing FMU, a component did not come up)."""
 
 
-def run_sil(config: RunConfig) -> RunResult:
+@dataclass
+class RunContext:
+    """What a hook can reach while the loop runs."""
+
+    config: RunConfig
+    keys: KeySpace
+    plant: PlantNode
+    components: Components
+
+
+class RunHooks:
+    """Extension points (fault injection); the defaults do nothing."""
+
+    wrap_gateway_bus: BusWrapper | None = None
+
+    def on_start(self, context: RunContext) -> None:
+        """After every component is up, before step 0."""
+
+    def on_step(self, k: int, context: RunContext, record: StepRecord) -> bool:
+        """After step k; return False to end the run there."""
+        return True
+
+
+def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
+    hooks = hooks or RunHooks()
     out = prepare_output_dir(config.out)
     nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon)
     reference = scenario_reference(config.scenario, nmpc.Ts)
@@ -99,10 +120,27 @@ def run_sil(config: RunConfig) -> RunResult:
         stack.callback(recorder.close)
         can_log = CanRecorder(bus, out, mcap, lambda: plant.plant.time)
         stack.callback(can_log.close)
-        gateway = _start_components(stack, config, nmpc, keys, bus, ports)
+        spec = ComponentSpec(
+            config.layout,
+            config.mode,
+            config.controller,
+            config.solver,
+            config.scenario,
+            config.horizon,
+            nmpc,
+            keys,
+            bus,
+            ports,
+            wrap_gateway_bus=hooks.wrap_gateway_bus,
+        )
+        components = Components(spec)
+        stack.callback(components.close)
+        components.start()
         _wait_ready(plant, keys)
-        loop = _run_loop(plant, steps, reference, config.progress)
-    gateway_counts = gateway.stats() if gateway is not None else plant.last_gateway_counts
+        context = RunContext(config, keys, plant, components)
+        hooks.on_start(context)
+        loop = _run_loop(context, steps, reference, hooks)
+        gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     metrics = _metrics(loop, reference, recorder.commands, plant, gateway_counts, can_log.frames)
     _write(out, loop, reference, recorder.commands, metrics, config)
     return RunResult(metrics, out, loop.exit_reason)
@@ -121,12 +159,6 @@ def prepare_output_dir(out: Path) -> Path:
 
 
 # -- components -------------------------------------------------------------------------------
-def _mesh(ports: dict[str, int], name: str) -> str:
-    """Each session listens on its port and connects to the sessions listed before it."""
-    names = list(ports)
-    return loopback(ports[name], [ports[n] for n in names[: names.index(name)]])
-
-
 @contextmanager
 def _plant(
     config: RunConfig,
@@ -139,7 +171,7 @@ def _plant(
     x0 = start_state(nmpc, reference)
     node_config = PlantNodeConfig(
         keys=keys,
-        zenoh_config=config.plant_zenoh or _mesh(ports, "plant"),
+        zenoh_config=config.plant_zenoh or mesh(ports, "plant"),
         allow_remote=config.allow_remote,
         bus=bus,
         mode=config.mode,
@@ -170,87 +202,6 @@ def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:
     return BusConfig("virtual", f"tractor-sil-{uuid.uuid4().hex[:8]}")
 
 
-def _start_components(
-    stack: ExitStack,
-    config: RunConfig,
-    nmpc: NmpcConfig,
-    keys: KeySpace,
-    bus: BusConfig,
-    ports: dict[str, int],
-) -> Gateway | None:
-    """Controller and gateway, as threads (returns the gateway) or child processes (None)."""
-    if config.layout == "external":
-        return None
-    if config.layout == "processes":
-        _spawn(stack, _controller_argv(config, ports, keys), "controller")
-        _spawn(stack, _gateway_argv(config, ports, keys, bus), "gateway")
-        return None
-    session = open_session(_mesh(ports, "controller"))
-    stack.callback(session.close)
-    service = NmpcService(session, nmpc, keys=keys, scenario=config.scenario).start()
-    stack.callback(service.close)
-    gateway = Gateway(
-        GatewayConfig(keys=keys, zenoh_config=_mesh(ports, "gateway"), bus=bus, clock=config.mode)
-    )
-    gateway.start()
-    stack.callback(gateway.stop)
-    return gateway
-
-
-def _component_argv(name: str, ports: dict[str, int], keys: KeySpace) -> list[str]:
-    names = list(ports)
-    argv = [sys.executable, "-m", "sil.cli", name, "--listen", str(ports[name])]
-    for other in names[: names.index(name)]:
-        argv += ["--connect", str(ports[other])]
-    return [*argv, "--prefix", keys.prefix, "--vehicle-id", keys.vehicle_id]
-
-
-def _controller_argv(config: RunConfig, ports: dict[str, int], keys: KeySpace) -> list[str]:
-    return [
-        *_component_argv("controller", ports, keys),
-        "--controller",
-        config.controller,
-        "--solver",
-        config.solver,
-        "--scenario",
-        config.scenario,
-        "--horizon",
-        str(config.horizon),
-    ]
-
-
-def _gateway_argv(
-    config: RunConfig, ports: dict[str, int], keys: KeySpace, bus: BusConfig
-) -> list[str]:
-    return [
-        *_component_argv("gateway", ports, keys),
-        "--interface",
-        bus.interface,
-        "--channel",
-        bus.channel,
-        "--clock",
-        config.mode,
-    ]
-
-
-def _spawn(stack: ExitStack, argv: list[str], name: str) -> subprocess.Popen[bytes]:
-    log.info("starting %s: %s", name, " ".join(argv))
-    process = subprocess.Popen(argv, stdin=subprocess.DEVNULL)
-    stack.callback(_terminate, process, name)
-    return process
-
-
-def _terminate(process: subprocess.Popen[bytes], name: str) -> None:
-    if process.poll() is None:
-        process.terminate()
-        try:
-            process.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            log.error("%s did not stop on SIGTERM; killing it", name)
-            process.kill()
-            process.wait()
-
-
 def _wait_ready(plant: PlantNode, keys: KeySpace) -> None:
     """Both the controller's and the gateway's liveliness tokens are visible to the plant."""
     deadline = time.monotonic() + READY_TIMEOUT_S
@@ -278,9 +229,12 @@ class LoopLog:
     exit_reason: str = "completed"
 
 
-def _run_loop(plant: PlantNode, steps: int, reference: ReferencePath, show: bool) -> LoopLog:
+def _run_loop(
+    context: RunContext, steps: int, reference: ReferencePath, hooks: RunHooks
+) -> LoopLog:
+    plant = context.plant
     loop = LoopLog()
-    progress = Progress(steps, plant.config.Ts, enabled=show)
+    progress = Progress(steps, plant.config.Ts, enabled=context.config.progress)
     engaged_once, idle_since = False, None
     start = time.perf_counter()
     try:
@@ -293,6 +247,9 @@ def _run_loop(plant: PlantNode, steps: int, reference: ReferencePath, show: bool
             idle_since = (idle_since if idle_since is not None else record.t) if idle else None
             if idle_since is not None and record.t - idle_since >= DISENGAGED_STOP_S:
                 loop.exit_reason = record.applied.exit_code
+                break
+            if not hooks.on_step(k, context, record):
+                loop.exit_reason = "stopped_by_hook"
                 break
     except FmuError as exc:
         loop.exit_reason = f"fmu_error: {exc}"
