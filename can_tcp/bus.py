@@ -66,7 +66,12 @@ class TcpHubBus(can.BusABC):
         self._send_lock = threading.Lock()
         self._broken: str | None = None
         self._can_protocol = can.CanProtocol.CAN_FD
-        super().__init__(channel=channel, can_filters=can_filters, **kwargs)
+        try:
+            super().__init__(channel=channel, can_filters=can_filters, **kwargs)
+        except Exception:
+            self._is_shutdown = False
+            self.shutdown()
+            raise
 
     # ---- connection ------------------------------------------------------------------------
 

@@ -18,8 +18,10 @@ import selectors
 import signal
 import socket
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import TracebackType
+from typing import Any
 
 from can_tcp.channel import DEFAULT_HOST, check_loopback, resolve_ipv4
 from can_tcp.errors import MalformedRecordError
@@ -138,9 +140,19 @@ class CanHub:
             while not self._stopping.is_set():
                 for key, events in self._selector.select():
                     if key.data is not None:
-                        key.data(key.fileobj, events)
+                        self._dispatch(key.data, key.fileobj, events)
         finally:
             self._close_all()
+
+    def _dispatch(self, handler: Callable[..., None], sock: Any, events: int) -> None:
+        """Run one socket's handler; a bug triggered by one client costs only that client."""
+        try:
+            handler(sock, events)
+        except Exception:
+            LOG.exception("CAN hub: unexpected error while serving a client")
+            peer = self._peers.get(sock)
+            if peer is not None:
+                self._drop(peer, "internal error", error=True)
 
     def _accept(self, listener: socket.socket, _events: int) -> None:
         try:
