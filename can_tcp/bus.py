@@ -186,9 +186,6 @@ class TcpHubBus(can.BusABC):
         """True if this bus started the hub it uses (``hub="auto"`` and none was listening)."""
         return self._own_hub is not None
 
-    def fileno(self) -> int:
-        return self._sock.fileno()
-
     # ---- failure ---------------------------------------------------------------------------
 
     def _check_open(self) -> None:
