@@ -65,8 +65,8 @@ def test_outputs_of_a_run(first_turn: tuple[dict, Path]) -> None:
 
 
 def test_matches_the_in_process_closed_loop(first_turn: tuple[dict, Path]) -> None:
-    """Same NMPC, same FMU, no middleware: the chain differs by CAN quantisation (1e-4 rad/s,
-    1e-3 m/s) and the ECU's engage handshake at the start (the vehicle leaves a step later)."""
+    """Same NMPC, same FMU, no middleware: the chain differs only by the CAN quantisation of the
+    inputs (1e-3 m/s, 1e-4 rad/s). Measured: trailer paths 0.2 mm apart at most."""
     _, out = first_turn
     config = NmpcConfig(solver="fast")
     reference = scenario_reference("paper-field", config.Ts)
