@@ -4,8 +4,22 @@ Use it where the kernel has no AF_CAN (no vcan) but the SIL components run in se
 processes; python-can's ``virtual`` interface only connects buses inside one process.
 """
 
-from can_tcp.bus import TcpHubBus
-from can_tcp.errors import InvalidFrameError, MalformedRecordError
-from can_tcp.hub import CanHub
+from __future__ import annotations
 
-__all__ = ["CanHub", "InvalidFrameError", "MalformedRecordError", "TcpHubBus"]
+from importlib import import_module
+from typing import Any
+
+# Imported lazily so that ``python -m can_tcp.hub`` does not find its module already loaded.
+_EXPORTS = {
+    "CanHub": "can_tcp.hub",
+    "TcpHubBus": "can_tcp.bus",
+    "InvalidFrameError": "can_tcp.errors",
+    "MalformedRecordError": "can_tcp.errors",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'can_tcp' has no attribute {name!r}")
+    return getattr(import_module(_EXPORTS[name]), name)
