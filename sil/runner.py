@@ -60,6 +60,7 @@ class RunConfig:
     can_channel: str | None = None  # default: a fresh channel name per run (virtual)
     deadline_s: float = 2.0
     vehicle_id: str = "sil"
+    prefix: str = "tractor"
     noise_std: tuple[float, ...] = (0.0,) * 6
     latency_steps: int = 0
     fmu_params: dict[str, float] = field(default_factory=dict)
@@ -110,7 +111,7 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     steps = config.steps or len(reference) + round(STOP_TAIL_S / nmpc.Ts)
     if steps < 1:
         raise RunError(f"steps must be >= 1, got {steps}")
-    keys = KeySpace(vehicle_id=config.vehicle_id)
+    keys = KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
     ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))
     with ExitStack() as stack:
         bus = _bus(stack, config)

@@ -1,0 +1,68 @@
+"""`tractor-sil plant`: the plant side alone (FMU + virtual tractor ECU), with the controller and
+the gateway running elsewhere (`tractor-sil controller`, `tractor-sil gateway`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from contract import ContractError
+from controller.config import CONTROLLER_MODELS
+from controller.service import SCENARIOS
+from sil.commands.common import add_zenoh_arguments, setup_logging, zenoh_config_text
+from sil.runner import RunConfig, RunError, run_sil
+
+DEFAULT_PORT = 7447
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "plant", help="run the plant FMU + virtual ECU alone, against a remote controller/gateway"
+    )
+    p.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
+    p.add_argument(
+        "--controller",
+        choices=CONTROLLER_MODELS,
+        default="trailer",
+        help="which point starts on the path (trailer axle or front axle)",
+    )
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--steps", type=int, help="number of Ts steps (default: whole scenario)")
+    p.add_argument("--can-interface", default="socketcan", help="python-can interface")
+    p.add_argument("--can-channel", default="vcan0", help="CAN channel shared with the gateway")
+    p.add_argument("--deadline", type=float, default=2.0, help="lockstep: s to wait per command")
+    p.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/)")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("-v", "--verbose", action="store_true")
+    add_zenoh_arguments(p, default_listen=DEFAULT_PORT)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    setup_logging(args.verbose)
+    config = RunConfig(
+        out=args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S-plant"),
+        scenario=args.scenario,
+        controller=args.controller,
+        mode=args.mode,
+        layout="external",
+        steps=args.steps,
+        can_interface=args.can_interface,
+        can_channel=args.can_channel,
+        deadline_s=args.deadline,
+        vehicle_id=args.vehicle_id,
+        prefix=args.prefix,
+        plant_zenoh=zenoh_config_text(args),
+        allow_remote=args.allow_remote,
+        progress=not args.no_progress,
+    )
+    try:
+        result = run_sil(config)
+    except (RunError, ContractError, ValueError, OSError) as exc:
+        print(f"tractor-sil plant: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps({"out": str(result.out), "exit": result.metrics["exit"]}))
+    return 0 if result.exit_reason == "completed" else 1
