@@ -14,6 +14,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "sil.commands.gateway",
     "sil.commands.run",
     "sil.commands.plant",
+    "sil.commands.compare",
 )
 
 

@@ -16,7 +16,8 @@ BANDS = {
 
 
 def write_report(out: Path, metrics: dict[str, Any], config: Any) -> Path:
-    figures = write_figures(out, f"{config.scenario}: {config.controller}-aware NMPC, whole loop")
+    model = "trailer-aware" if config.controller == "trailer" else "tractor-only"
+    figures = write_figures(out, f"{config.scenario}: {model} NMPC through the whole loop")
     world, path = metrics["tracking"]["world"], metrics["tracking"]["path"]
     timing, link, exit_ = metrics["timing"], metrics["link"], metrics["exit"]
     lines = [

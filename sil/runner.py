@@ -240,6 +240,8 @@ def _run_loop(
     start = time.perf_counter()
     try:
         for k in range(steps):
+            if context.config.mode == "realtime":  # paced by the wall clock, never waits
+                time.sleep(max(0.0, start + k * plant.config.Ts - time.perf_counter()))
             record = plant.step(k)
             loop.records.append(record)
             progress.update(k, time.perf_counter() - start, _cross_track(record, reference, k))
