@@ -1,0 +1,138 @@
+"""The gateway process on vcan0: every frame it owns, as candump sees it, against the DBC.
+
+One capture (module fixture): ~0.5 s before any command, 30 recorded commands at 50 ms, 0.5 s of
+stale stream, then SIGTERM; the tests each check one property of that capture."""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Iterator
+
+import can
+import cantools
+import pytest
+from cantools.autosar.end_to_end import compute_profile2_crc
+from socketcan_support import (
+    Candump,
+    Controller,
+    GatewayProcess,
+    free_port,
+    intervals,
+    median,
+    recorded_commands,
+    require_vcan,
+)
+
+from gateway.codec import DEFAULT_DBC
+
+pytestmark = pytest.mark.socketcan
+DB = cantools.database.load_file(str(DEFAULT_DBC))
+OWNED = ("ArticulatedCmd", "GuidanceSystemCommand", "MachineSelectedSpeedCommand", "Heartbeat")
+COMMANDS = recorded_commands(30)
+CMD = DB.get_message_by_name("ArticulatedCmd")
+
+
+@pytest.fixture(scope="module")
+def capture(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, list[can.Message]]]:
+    require_vcan()  # module fixtures run before the autouse one
+    folder = tmp_path_factory.mktemp("frames")
+    dump = Candump(folder / "gateway.log")
+    port = free_port()
+    gateway = GatewayProcess(port, folder / "gateway.out")
+    controller = Controller(port)
+    try:
+        controller.wait_for_gateway(gateway)
+        time.sleep(0.5)  # off frames before any command
+        controller.start(COMMANDS)
+        time.sleep(0.05 * len(COMMANDS) + 0.5)
+        controller.stop_commands()
+        time.sleep(0.5)  # the stream is stale: off frames with StopReason command_timeout
+    finally:
+        controller.close()
+        assert gateway.stop() == 0, gateway.log()
+    frames = dump.stop()
+    by_name = {n: [m for m in frames if m.arbitration_id == _id(n)] for n in OWNED}
+    by_name["all"] = frames
+    yield by_name
+
+
+def _id(name: str) -> int:
+    return DB.get_message_by_name(name).frame_id
+
+
+def _cmd_signals(capture: dict[str, list[can.Message]]) -> list[dict]:
+    return [CMD.decode(m.data, decode_choices=False) for m in capture["ArticulatedCmd"]]
+
+
+def test_only_the_owned_frames_with_29_bit_ids_and_8_bytes(capture):
+    assert {m.arbitration_id for m in capture["all"]} == {_id(n) for n in OWNED}
+    for name in OWNED:
+        messages = capture[name]
+        assert all(m.is_extended_id and not m.is_fd and not m.is_remote_frame for m in messages)
+        assert all(
+            m.dlc == len(m.data) == DB.get_message_by_name(name).length == 8 for m in messages
+        )
+        assert all(DB.decode_message(m.arbitration_id, m.data) for m in messages)  # decodes
+
+
+@pytest.mark.parametrize("name", OWNED)
+def test_cycle_time_as_the_dbc_says_and_no_gap_a_receiver_would_time_out_on(capture, name):
+    dbc = DB.get_message_by_name(name)
+    cycle = dbc.cycle_time / 1000.0
+    timeout = dbc.dbc.attributes["TimeoutMs"].value / 1000.0
+    gaps = intervals(capture[name])
+    assert 0.85 * cycle <= median(gaps) <= 1.15 * cycle, sorted(gaps)
+    # A receiver's timeout counts once it is armed: from the first non-off ArticulatedCmd on.
+    armed_at = next(m.timestamp for m in capture["ArticulatedCmd"] if m.data[1] >> 4 & 3)
+    engaged_gaps = intervals([m for m in capture[name] if m.timestamp >= armed_at])
+    assert max(engaged_gaps) < timeout, sorted(engaged_gaps)
+
+
+def test_articulated_cmd_e2e_crc_and_alive_counter(capture):
+    data_id = CMD.dbc.attributes["E2E_DataID"].value
+    for m in capture["ArticulatedCmd"]:  # the CRC computed here with cantools, not gateway.e2e
+        assert m.data[0] == compute_profile2_crc(bytes(m.data), data_id), m
+    counters = [s["AliveCounter"] for s in _cmd_signals(capture)]
+    assert all((b - a) % 16 == 1 for a, b in itertools.pairwise(counters)), counters
+
+
+def test_engage_sequence_carries_the_commands_then_off(capture):
+    signals = _cmd_signals(capture)
+    modes = [s["Mode"] for s in signals]  # 0 off, 1 armed, 2 engaged
+    first_armed = modes.index(1)
+    assert set(modes[:first_armed]) == {0} and modes[first_armed + 1] == 2
+    carried = {
+        (round(s["FrontSpeed"], 3), round(s["ArticulationRate"], 4), round(s["SteerRate"], 4))
+        for s in signals
+        if s["Mode"] == 2
+    }
+    assert carried <= set(COMMANDS) and len(carried) >= len(COMMANDS) // 2, carried - set(COMMANDS)
+    stale = [s["StopReason"] for s in signals[modes.index(2) :] if s["Mode"] == 0]
+    assert 1 in stale  # the stream went stale: off, command_timeout
+    assert modes[-1] == 0 and signals[-1]["StopReason"] == 0  # SIGTERM: plain off
+
+
+def test_iso_frames_follow_the_commands(capture):
+    speeds = [
+        DB.decode_message(_id("MachineSelectedSpeedCommand"), m.data)
+        for m in capture["MachineSelectedSpeedCommand"]
+    ]
+    assert max(s["SpeedSetpoint"] for s in speeds) == pytest.approx(max(c[0] for c in COMMANDS))
+    assert {str(s["Direction"]) for s in speeds} == {"forward"}
+    gsc = [
+        DB.decode_message(_id("GuidanceSystemCommand"), m.data)
+        for m in capture["GuidanceSystemCommand"]
+    ]
+    status = {str(g["CurvatureCommandStatus"]) for g in gsc}
+    assert status == {"intended_to_steer", "not_intended_to_steer"}
+
+
+def test_heartbeat_starts_at_initial_then_counts_from_zero(capture):
+    """ISO 11783-7: 251 after power-up, then 0, 1, 2, ... 250, 0."""
+    beats = [
+        DB.decode_message(_id("Heartbeat"), m.data, decode_choices=False)["Sequence"]
+        for m in capture["Heartbeat"]
+    ]
+    assert beats[0] == 251
+    assert beats[1:] == [k % 251 for k in range(len(beats) - 1)], beats[:6]
