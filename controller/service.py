@@ -37,7 +37,7 @@ from contract.mailbox import Mailbox
 from controller.config import NmpcConfig
 from controller.guidance import Command as GuidanceCommand
 from controller.guidance import Guidance
-from controller.model import VehicleParams, controller_to_plant
+from controller.model import VehicleParams
 from controller.reference import ReferencePath, paper_field
 
 log = logging.getLogger("tractor_sil.controller")
@@ -179,8 +179,8 @@ class NmpcService:
             log.error("rejected plant state seq %d: %s", state.seq, exc)
             return
         self.stats.states += 1
+        self.stats.commands += 1  # counted first: a subscriber may look as soon as it is out
         self._cmd_pub.put(encode(to_command(cmd, state.seq, state.t)))
-        self.stats.commands += 1
         plan = to_plan(cmd, state.seq, state.t, config.Ts, config.vehicle, config.model)
         if plan is not None:
             self._plan_pub.put(encode(plan))
@@ -280,11 +280,34 @@ def to_plan(
     cmd: GuidanceCommand, seq: int, t: float, Ts: float, vehicle: VehicleParams, model: str
 ) -> Plan | None:
     """The plan in the plant's state order (trailer axle), or None when there is none."""
-    if not (np.all(np.isfinite(cmd.x_plan)) and np.all(np.isfinite(cmd.u_plan))):
+    x_plan, u_plan = np.asarray(cmd.x_plan, dtype=float), np.asarray(cmd.u_plan, dtype=float)
+    if x_plan.size == 0 or not (np.all(np.isfinite(x_plan)) and np.all(np.isfinite(u_plan))):
         return None
-    states = [tuple(float(v) for v in controller_to_plant(vehicle, model, z)) for z in cmd.x_plan]
-    inputs = [tuple(float(v) for v in u) for u in cmd.u_plan]
-    return Plan(seq=seq, t=t, Ts=Ts, states=tuple(states), inputs=tuple(inputs))
+    states = plant_states(vehicle, model, x_plan)
+    return Plan(
+        seq=seq,
+        t=t,
+        Ts=Ts,
+        states=tuple(map(tuple, states.tolist())),
+        inputs=tuple(map(tuple, u_plan.tolist())),
+    )
+
+
+def plant_states(vehicle: VehicleParams, model: str, z: np.ndarray) -> np.ndarray:
+    """Controller-model states (rows) to plant states: vectorised controller_to_plant, since a
+    plan is converted every sample."""
+    if model == "trailer":
+        return z
+    x = z.copy()
+    theta_r, gamma, beta = z[:, 2], z[:, 3], z[:, 4]
+    for length, angle in (
+        (vehicle.L_f, theta_r + gamma),
+        (vehicle.L_r + vehicle.d1, theta_r),
+        (vehicle.d2, theta_r - beta),
+    ):
+        x[:, 0] -= length * np.cos(angle)
+        x[:, 1] -= length * np.sin(angle)
+    return x
 
 
 def config_to_dict(config: NmpcConfig, scenario: str) -> dict[str, Any]:

@@ -37,6 +37,29 @@ class McapLog:
             self._writer.add_message(channel, stamp, data, stamp, self._sequence)
             self.messages += 1
 
+    def write_raw(self, topic: str, payload: bytes, t_sim: float) -> bool:
+        """Record a payload that is already a JSON object (False, and nothing written, if not).
+
+        Only a topic's first payload is parsed, for its schema."""
+        stamp = max(0, round(t_sim * 1e9))
+        with self._lock:
+            if self._file.closed:
+                return False
+            if topic not in self._channels:
+                try:
+                    example = json.loads(payload)
+                except ValueError:
+                    return False
+                if not isinstance(example, dict):
+                    return False
+                self._channel(topic, str(example.get("type", topic)), example)
+            elif not payload.startswith(b"{"):
+                return False
+            self._sequence += 1
+            self._writer.add_message(self._channels[topic], stamp, payload, stamp, self._sequence)
+            self.messages += 1
+        return True
+
     def _channel(self, topic: str, schema_name: str, example: Mapping[str, Any]) -> int:
         if topic not in self._channels:
             if schema_name not in self._schemas:

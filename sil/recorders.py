@@ -3,7 +3,6 @@ and every CAN frame (candump .log and BLF through python-can's writers, decoded 
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
 from collections.abc import Callable
@@ -23,39 +22,37 @@ log = logging.getLogger("tractor_sil.recorder")
 
 
 class ZenohRecorder:
-    """Subscribes `<root>/**`: each sample goes to MCAP under its key; commands are kept by seq."""
+    """Subscribes `<root>/**`: each sample goes to MCAP under its key, as the JSON it already is
+    (no re-encoding on the hot path), stamped with the plant's sim time; commands are kept by seq
+    for the metrics."""
 
-    def __init__(self, session: zenoh.Session, keys: KeySpace, mcap: McapLog) -> None:
-        self.keys, self.mcap = keys, mcap
+    def __init__(
+        self, session: zenoh.Session, keys: KeySpace, mcap: McapLog, sim_time: Callable[[], float]
+    ) -> None:
+        self.keys, self.mcap, self.sim_time = keys, mcap, sim_time
         self.commands: dict[int, Command] = {}
         self.samples = 0
         self.undecodable = 0
-        self._box: Mailbox[tuple[str, bytes]] = Mailbox(100_000)
+        self._box: Mailbox[tuple[str, bytes, float]] = Mailbox(100_000)
         self._stop = threading.Event()
         self._sub = session.declare_subscriber(
             f"{keys.root}/**",
-            lambda s: self._box.put((str(s.key_expr), s.payload.to_bytes())),
+            lambda s: self._box.put((str(s.key_expr), s.payload.to_bytes(), self.sim_time())),
         )
         self._thread = threading.Thread(target=self._drain, name="zenoh-recorder", daemon=True)
         self._thread.start()
 
     def _drain(self) -> None:
         while not (self._stop.is_set() and len(self._box) == 0):
-            for key, payload in self._box.get_all(0.05):
-                self._record(key, payload)
+            for key, payload, t in self._box.get_all(0.05):
+                self._record(key, payload, t)
 
-    def _record(self, key: str, payload: bytes) -> None:
+    def _record(self, key: str, payload: bytes, t: float) -> None:
         self.samples += 1
-        try:
-            message = json.loads(payload)
-            if not isinstance(message, dict):
-                raise ValueError("not an object")
-        except ValueError:
+        topic = key.removeprefix(self.keys.root + "/")
+        if not self.mcap.write_raw(topic, payload, t):
             self.undecodable += 1
             return
-        topic = key.removeprefix(self.keys.root + "/")
-        t = message.get("t", 0.0)
-        self.mcap.write(topic, str(message.get("type", topic)), message, t if _number(t) else 0.0)
         if key == self.keys.nmpc_cmd:
             try:
                 command = decode(payload, Command)
@@ -85,6 +82,7 @@ class CanRecorder(can.Listener):
         self.db = cantools.database.load_file(str(DEFAULT_DBC))
         self.mcap, self.sim_time = mcap, sim_time
         self.frames = 0
+        self._seen: list[tuple[can.Message, float]] = []
         self.paths = {"candump": out_dir / "can.log", "blf": out_dir / "can.blf"}
         self._bus = open_bus(bus, [])
         self._writers = [
@@ -95,8 +93,21 @@ class CanRecorder(can.Listener):
         self._notifier = can.Notifier(self._bus, listeners, timeout=0.05)
 
     def on_message_received(self, msg: can.Message) -> None:
+        # Decoding is left to close(): on the hot path a frame costs one append.
         self.frames += 1
-        t = self.sim_time()
+        self._seen.append((msg, self.sim_time()))
+
+    def close(self) -> None:
+        """Stop listening, finish the log files, then decode every frame into the MCAP file."""
+        self._notifier.stop()
+        for writer in self._writers:
+            writer.stop()
+        self._bus.shutdown()
+        for msg, t in self._seen:
+            self._decode_to_mcap(msg, t)
+        self._seen.clear()
+
+    def _decode_to_mcap(self, msg: can.Message, t: float) -> None:
         try:
             message = self.db.get_message_by_frame_id(msg.arbitration_id)
             signals = message.decode(bytes(msg.data), decode_choices=True)
@@ -105,12 +116,6 @@ class CanRecorder(can.Listener):
             return
         values = {k: (v if isinstance(v, int | float) else str(v)) for k, v in signals.items()}
         self.mcap.write(f"can/{message.name}", message.name, {"t": t, **values}, t)
-
-    def close(self) -> None:
-        self._notifier.stop()
-        for writer in self._writers:
-            writer.stop()
-        self._bus.shutdown()
 
 
 class _OnChannel(can.Listener):

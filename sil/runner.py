@@ -117,7 +117,9 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         bus = _bus(stack, config)
         mcap = stack.enter_context(McapLog(out / "run.mcap"))
         plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, reference))
-        recorder = ZenohRecorder(plant.session, keys, mcap)  # the plant's session sees all
+        recorder = ZenohRecorder(
+            plant.session, keys, mcap, lambda: plant.plant.time
+        )  # the plant's session sees all
         stack.callback(recorder.close)
         can_log = CanRecorder(bus, out, mcap, lambda: plant.plant.time)
         stack.callback(can_log.close)

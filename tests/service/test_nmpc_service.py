@@ -138,3 +138,17 @@ def test_liveliness_token_goes_with_the_service(sessions) -> None:
     _wait_alive(client, True)
     service.close()
     _wait_alive(client, False)
+
+
+def test_plans_are_published_in_the_plant_state_order() -> None:
+    """The vectorised conversion of a tractor-only plan equals the model's own mapping."""
+    import numpy as np
+
+    from controller.model import VehicleParams, controller_to_plant
+    from controller.service import plant_states
+
+    z = np.random.default_rng(1).normal(scale=0.3, size=(61, 6))
+    vehicle = VehicleParams()
+    expected = np.array([controller_to_plant(vehicle, "tractor", row) for row in z])
+    assert np.allclose(plant_states(vehicle, "tractor", z), expected, atol=1e-12)
+    assert plant_states(vehicle, "trailer", z) is z
