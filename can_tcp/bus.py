@@ -138,10 +138,10 @@ class TcpHubBus(can.BusABC):
         self._check_open()
         deadline = None if timeout is None else time.monotonic() + timeout
         while not self._received:
-            remaining = None if deadline is None else deadline - time.monotonic()
-            if remaining is not None and remaining <= 0:
+            remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
+            self._read_available(remaining)  # polls once even with timeout 0
+            if not self._received and remaining == 0.0:
                 return None, False
-            self._read_available(remaining)
         return self._received.popleft(), False
 
     def _read_available(self, timeout: float | None) -> None:

@@ -10,6 +10,7 @@ from controller.model import CONTROLLER_MODELS, NU, NX, VehicleParams
 from controller.obstacles import Ellipse
 
 SOLVERS = ("baseline", "fast")
+REGISTERED_SOLVERS: set[str] = set()  # added by controller.guidance.register_solver
 
 
 def _deg(value: float) -> float:
@@ -40,7 +41,7 @@ class NmpcConfig:
         if not isinstance(self.vehicle, VehicleParams):
             raise ValueError(f"NmpcConfig.vehicle must be VehicleParams, got {self.vehicle!r}")
         _check_choice("model", self.model, CONTROLLER_MODELS)
-        _check_choice("solver", self.solver, SOLVERS)
+        _check_choice("solver", self.solver, (*SOLVERS, *sorted(REGISTERED_SOLVERS)))
         _check_positive("Ts", self.Ts)
         if not isinstance(self.N, int) or isinstance(self.N, bool) or not 1 <= self.N <= 500:
             raise ValueError(f"NmpcConfig.N must be an integer in [1, 500], got {self.N!r}")

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.config import NmpcConfig
+from controller.config import REGISTERED_SOLVERS, NmpcConfig
 from controller.model import NU, NX, STATE_NAMES, plant_to_controller
 from controller.ocp import ocp_arrays, reference_window
 from controller.reference import ReferencePath
@@ -37,6 +37,7 @@ MODE_NMPC, MODE_FALLBACK, MODE_STOP = "nmpc", "fallback", "stop"
 
 def register_solver(name: str, factory: Callable[[NmpcConfig], NmpcSolver]) -> None:
     SOLVER_REGISTRY[name] = factory
+    REGISTERED_SOLVERS.add(name)
 
 
 def make_solver(config: NmpcConfig) -> NmpcSolver:
