@@ -16,6 +16,8 @@ from typing import Any
 import can
 
 EXTENDED_MASK = 0x1FFFFFFF
+# Interfaces where python-can would filter in `recv` (see above): no filters given to them.
+SOFTWARE_FILTERED = ("virtual", "tcphub")
 
 
 @dataclass(frozen=True)
@@ -41,7 +43,9 @@ def open_bus(config: BusConfig, receive_ids: Iterable[int]) -> can.BusABC:
         return can.Bus(
             interface=config.interface,
             channel=config.channel,
-            can_filters=None if config.interface == "virtual" else receive_filters(receive_ids),
+            can_filters=None
+            if config.interface in SOFTWARE_FILTERED
+            else receive_filters(receive_ids),
             **kwargs,
         )
     except (can.CanError, OSError, ValueError, ImportError) as exc:

@@ -7,6 +7,7 @@ a label (injected or not, plus the caller's tag) so an ECU-side tap can tell whi
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import itertools
 import random
@@ -120,10 +121,8 @@ class FaultyBus(can.BusABC):
                     self._wake.wait(wait)
                     continue
                 _, _, msg, injected, tag = heapq.heappop(self._queue)
-                try:
+                with contextlib.suppress(can.CanError):  # a full bus loses it, as a real one
                     self._put(msg, injected, tag, 0.01)
-                except can.CanError:
-                    pass  # a full bus loses the frame, as a real one would
 
     # -- receiving --------------------------------------------------------------------------
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:

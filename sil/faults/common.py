@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import logging
 import time
 from collections.abc import Callable
@@ -56,7 +57,7 @@ def run(out: Path, hooks: RunHooks, **config: Any) -> RunResult:
 def disengages(records: list[StepRecord]) -> list[tuple[float, str]]:
     """(time, exit code) of every engaged -> not engaged transition."""
     out = []
-    for before, after in zip(records, records[1:], strict=False):
+    for before, after in itertools.pairwise(records):
         if before.applied.engaged and not after.applied.engaged:
             out.append((after.t, after.applied.exit_code))
     return out
@@ -65,7 +66,7 @@ def disengages(records: list[StepRecord]) -> list[tuple[float, str]]:
 def max_decel_per_step(records: list[StepRecord], since: float) -> float:
     """Largest drop of |v_f| between consecutive steps at or after `since` (m/s per step)."""
     v = [abs(r.applied.v_f) for r in records if r.t >= since - 1e-9]
-    return max((a - b for a, b in zip(v, v[1:], strict=False)), default=0.0)
+    return max((a - b for a, b in itertools.pairwise(v)), default=0.0)
 
 
 def stopped_at(records: list[StepRecord], since: float) -> float | None:

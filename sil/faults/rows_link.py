@@ -204,13 +204,14 @@ def can_delay(out: Path, steps: int = 150) -> Row:
         "disengages": len(offs),
         "disengage_exit_codes": sorted({c for _, c in offs}),
         "ey_straight_mid_max_m": rounded(world["ey_straight_mid_max"], 4),
-        "ey_max_m": rounded(world.get("ey_max", float("nan")), 4),
+        "ex_max_settled_m": rounded(world["ex_max_settled"], 4),
+        "cross_track_straight_max_m": rounded(
+            result.metrics["tracking"]["path"]["cross_track_straight_max"], 4
+        ),
         "exit": result.exit_reason,
     }
     rule_codes = {"can_timeout", "remote_command_timeout", "counter_jump"}
     row.passed = (
-        len(applied) > 0
-        and max(ages) <= stale_bound + 1e-9
-        and {c for _, c in offs} <= rule_codes
+        len(applied) > 0 and max(ages) <= stale_bound + 1e-9 and {c for _, c in offs} <= rule_codes
     )
     return row
