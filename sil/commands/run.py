@@ -34,6 +34,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--horizon", type=int, default=60, help="NMPC horizon N")
     p.add_argument("--can-interface", default="virtual", help="python-can interface")
     p.add_argument("--can-channel", help="CAN channel (default: a fresh virtual channel)")
+    p.add_argument(
+        "--noise",
+        type=float,
+        nargs=2,
+        metavar=("POS_M", "ANGLE_RAD"),
+        default=(0.0, 0.0),
+        help="std of Gaussian measurement noise on positions and on angles (default none)",
+    )
+    p.add_argument(
+        "--latency-steps", type=int, default=0, help="the published state is K steps old"
+    )
     p.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/)")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -55,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
         can_interface=args.can_interface,
         can_channel=args.can_channel,
         progress=not args.no_progress,
+        noise_std=(args.noise[0],) * 2 + (args.noise[1],) * 4,
+        latency_steps=args.latency_steps,
     )
     try:
         result = run_sil(config)
