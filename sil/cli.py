@@ -13,6 +13,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "sil.commands.controller",
     "sil.commands.gateway",
     "sil.commands.run",
+    "sil.commands.faults",
     "sil.commands.plant",
     "sil.commands.compare",
 )
