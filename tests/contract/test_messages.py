@@ -16,6 +16,7 @@ from contract import (
     PlantState,
     SolveReply,
     SolveRequest,
+    codec,
     decode,
     encode,
     encoding,
@@ -23,6 +24,18 @@ from contract import (
 )
 
 STATE = (1.0, 2.0, 0.3, 0.1, -0.05, 0.2)
+
+
+@pytest.fixture(autouse=True, params=["orjson", "stdlib"])
+def json_backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every test runs with the fast path (orjson) and with the stdlib reference path."""
+    if request.param == "stdlib":
+        monkeypatch.setattr(codec, "orjson", None)
+    else:
+        assert codec.orjson is not None, "orjson is a dependency of the project"
+    return request.param
+
+
 MESSAGES = [
     PlantState(seq=3, t=0.3, x=STATE, u_applied=(1.5, 0.01, -0.02)),
     Command(seq=3, t=0.3, u=(1.9, 0.1, -0.1), mode="fallback", solver_status="rti", solve_ms=1.5),
