@@ -235,3 +235,53 @@ def intervals(messages: Sequence[can.Message]) -> list[float]:
 def median(values: Sequence[float]) -> float:
     ordered = sorted(values)
     return ordered[len(ordered) // 2]
+
+
+# ---- the tractor side: virtual ECU (+ plant) in real time on vcan0 ---------------------------
+@dataclass
+class EcuRun:
+    """Real-time cycles of VirtualEcu (and optionally the FMU plant) at `period_s` wall time."""
+
+    ecu: object  # sil.virtual_ecu.VirtualEcu
+    plant: object | None = None  # sil.fmu_plant.FmuPlant
+    period_s: float = 0.05
+    outputs: list[tuple[float, object]] = field(default_factory=list)  # (now, EcuOutput)
+    t0: float = field(default_factory=time.monotonic)
+
+    def run(
+        self,
+        seconds: float,
+        until: Callable[[], bool] | None = None,
+        each_cycle: Callable[[], None] | None = None,
+    ) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not (until is not None and until()):
+            if each_cycle is not None:
+                each_cycle()  # in this thread: a second Python thread would starve the VM's CPU
+            now = time.monotonic() - self.t0
+            self.ecu.receive(now)
+            gamma, phi, v_f = self._measured()
+            self.ecu.send_state(now, gamma, phi, v_f)
+            out = self.ecu.inputs(now)
+            self.outputs.append((now, out))
+            if self.plant is not None:
+                self.plant.set_inputs(out.v_f, out.omega1, out.omega2)
+                self.plant.do_step(self.period_s)
+            time.sleep(max(0.0, self.t0 + now + self.period_s - time.monotonic()))
+
+    def _measured(self) -> tuple[float, float, float]:
+        if self.plant is None:
+            return 0.01, -0.02, self.outputs[-1][1].v_f if self.outputs else 0.0
+        x = self.plant.state()  # x_t, y_t, theta_r, gamma, beta, phi
+        return float(x[3]), float(x[5]), self.outputs[-1][1].v_f if self.outputs else 0.0
+
+    def states(self) -> list[str]:
+        return [out.state for _, out in self.outputs]
+
+    def transitions(self) -> list[tuple[str, str]]:
+        """(state, exit code) each time either changed: what an assertion message should show."""
+        seen: list[tuple[str, str]] = []
+        for _, out in self.outputs:
+            if not seen or seen[-1] != (out.state, out.exit_code):
+                seen.append((out.state, out.exit_code))
+        return seen

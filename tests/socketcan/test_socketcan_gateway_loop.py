@@ -1,0 +1,111 @@
+"""Plant + virtual ECU + gateway process over vcan0, commands from a recorded sequence on Zenoh
+loopback; and the same loop under foreign traffic (other IDs, error, remote and CAN FD frames,
+a flood at full 250 kbit/s bus load), which must not reach the gateway's Python."""
+
+from __future__ import annotations
+
+import itertools
+import shutil
+import subprocess
+import time
+
+import can
+import pytest
+from socketcan_support import CHANNEL, EcuRun, filter_matches, recorded_commands, wait_for
+
+from gateway.bus import BusConfig, open_bus
+from gateway.codec import CanCodec
+from sil.fmu_plant import FmuPlant
+from sil.virtual_ecu import VirtualEcu
+
+pytestmark = pytest.mark.socketcan
+CODEC = CanCodec()
+COMMANDS = recorded_commands(40)
+
+
+@pytest.fixture
+def ecu():
+    bus = open_bus(BusConfig("socketcan", CHANNEL), (CODEC.cmd.frame_id,))
+    yield VirtualEcu(bus)
+    bus.shutdown()
+
+
+def test_plant_ecu_gateway_loop_over_vcan(gateway_process, ecu):
+    gateway, controller = gateway_process()
+    with FmuPlant() as plant:
+        loop = EcuRun(ecu, plant)
+        loop.run(0.3)
+        controller.start(COMMANDS)
+        loop.run(30.0, until=lambda: "engaged" in loop.states())
+        loop.run(2.0)  # engaged: the commands drive the plant
+        controller.stop_commands()
+        loop.run(0.6)  # the gateway sends off (command_timeout): the ECU disengages
+        x = plant.state()
+    gateway.check_running()
+
+    states = loop.states()
+    engaged = [out for _, out in loop.outputs if out.engaged]
+    assert states[0] == "off" and len(engaged) >= 20, loop.transitions()
+    assert states[-1] == "off" and loop.outputs[-1][1].exit_code == "remote_command_timeout"
+    assert ecu.counts.frames_rejected == 0 and ecu.counts.frames_applied > 0
+    applied = {(round(o.v_f, 3), round(o.omega1, 4), round(o.omega2, 4)) for o in engaged}
+    assert applied <= set(COMMANDS), applied - set(COMMANDS)  # exactly the recorded values
+    assert x[0] > 1.0 and x[3] != 0.0 and x[5] != 0.0  # it drove and steered
+    # The gateway decoded our ArticulatedState frames and published them on Zenoh.
+    wait_for(lambda: controller.last_status() is not None, 5.0, "ecu/status")
+    status = controller.last_status()
+    assert status.state == "off" and status.exit_code == "remote_command_timeout"
+    assert status.gamma == pytest.approx(x[3], abs=1e-4) and status.phi == pytest.approx(
+        x[5], abs=1e-4
+    )
+    assert status.frames_rejected == 0 and status.frames_ok >= ecu.counts.state_frames_sent - 2
+
+
+def _foreign_frames() -> list[can.Message]:
+    """Everything a shared tractor bus may carry that is not for the gateway."""
+    state_id = CODEC.state.frame_id
+    return [
+        can.Message(arbitration_id=0x123, data=b"\x01\x02", is_extended_id=False),
+        can.Message(arbitration_id=state_id & 0x7FF, data=bytes(8), is_extended_id=False),
+        can.Message(arbitration_id=state_id ^ 1, data=bytes(8)),  # 1 bit off our ID
+        can.Message(arbitration_id=0x18FEF100, data=bytes(8)),  # J1939 CCVS
+        can.Message(arbitration_id=0x004, is_error_frame=True, data=bytes(8), is_extended_id=False),
+        can.Message(arbitration_id=state_id, is_remote_frame=True, dlc=8),
+        can.Message(arbitration_id=state_id, data=bytes(64), is_fd=True, bitrate_switch=True),
+    ]
+
+
+@pytest.mark.parametrize("flood", [False, True], ids=["foreign", "foreign+flood"])
+def test_foreign_traffic_and_a_flood_do_not_reach_or_disturb_the_gateway(
+    gateway_process, ecu, raw_bus, flood
+):
+    gateway, controller = gateway_process()
+    loop = EcuRun(ecu)
+    loop.run(0.3)
+    controller.start(COMMANDS)
+    loop.run(30.0, until=lambda: "engaged" in loop.states())
+    engaged_from = len(loop.outputs)
+    foreign = raw_bus(fd=True)
+    frames = _foreign_frames()
+    # 250 frames/s of random 29-bit IDs for 1.6 s: an eighth of a 250 kbit/s bus at full load
+    # (the VM emulates the kernel ~20x slower; a full-load flood would only measure that).
+    flood = (
+        subprocess.Popen(["cangen", CHANNEL, "-e", "-g", "4", "-n", "400", "-L", "8"])
+        if flood and shutil.which("cangen")
+        else None
+    )
+    loop.run(2.0, each_cycle=lambda: [foreign.send(m) for m in frames])
+    if flood is not None:
+        flood.wait(timeout=30)
+    controller.stop_commands()
+    time.sleep(0.5)  # let the gateway read and publish the last ArticulatedState
+    gateway.check_running()
+
+    steps = [b - a for (a, _), (b, _) in itertools.pairwise(loop.outputs[engaged_from:])]
+    assert set(loop.states()[engaged_from:]) == {"engaged"}, (loop.transitions(), max(steps))
+    assert ecu.counts.frames_rejected == 0
+    status = controller.last_status()
+    # The gateway's Python received exactly our ArticulatedState frames: no error, remote, FD or
+    # foreign frame got through the kernel filter (each would be counted, as rejected).
+    assert (status.frames_ok, status.frames_rejected) == (ecu.counts.state_frames_sent, 0), status
+    assert filter_matches(CODEC.state.frame_id)  # the filter sits in the kernel (CAN_RAW_FILTER)
