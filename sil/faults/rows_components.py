@@ -165,7 +165,8 @@ def _restart_row(hooks: KillHooks, exit_reason: str, metrics: dict, component: s
         "run_exit": exit_reason,
     }
     row.passed = (
-        motion_while_down == 0.0
+        motion_while_down is not None
+        and motion_while_down < 1e-6  # floats: the ramp ends at ~1e-15 m/s, not exactly 0
         and reengaged is not None
         and sequence_ok
         and len(after) > 10
