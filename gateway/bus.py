@@ -39,6 +39,8 @@ def open_bus(config: BusConfig, receive_ids: Iterable[int]) -> can.BusABC:
         kwargs["bitrate"] = config.bitrate
     if config.interface == "virtual":
         kwargs.setdefault("receive_own_messages", False)
+    if config.interface == "socketcan":
+        kwargs.setdefault("ignore_rx_error_frames", True)  # python-can subscribes them by default
     try:
         return can.Bus(
             interface=config.interface,

@@ -15,6 +15,7 @@ from socketcan_support import CHANNEL, EcuRun, filter_matches, recorded_commands
 
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
+from gateway.frames import ArticulatedState
 from sil.fmu_plant import FmuPlant
 from sil.virtual_ecu import VirtualEcu
 
@@ -70,7 +71,6 @@ def _foreign_frames() -> list[can.Message]:
         can.Message(arbitration_id=state_id ^ 1, data=bytes(8)),  # 1 bit off our ID
         can.Message(arbitration_id=0x18FEF100, data=bytes(8)),  # J1939 CCVS
         can.Message(arbitration_id=0x004, is_error_frame=True, data=bytes(8), is_extended_id=False),
-        can.Message(arbitration_id=state_id, is_remote_frame=True, dlc=8),
         can.Message(arbitration_id=state_id, data=bytes(64), is_fd=True, bitrate_switch=True),
     ]
 
@@ -105,7 +105,31 @@ def test_foreign_traffic_and_a_flood_do_not_reach_or_disturb_the_gateway(
     assert set(loop.states()[engaged_from:]) == {"engaged"}, (loop.transitions(), max(steps))
     assert ecu.counts.frames_rejected == 0
     status = controller.last_status()
-    # The gateway's Python received exactly our ArticulatedState frames: no error, remote, FD or
+    # The gateway's Python received exactly our ArticulatedState frames: no error, FD or
     # foreign frame got through the kernel filter (each would be counted, as rejected).
     assert (status.frames_ok, status.frames_rejected) == (ecu.counts.state_frames_sent, 0), status
     assert filter_matches(CODEC.state.frame_id)  # the filter sits in the kernel (CAN_RAW_FILTER)
+
+
+def test_open_bus_on_socketcan_returns_only_data_frames_with_the_ids_asked_for(raw_bus):
+    """Kernel filters (CAN_RAW_FILTER) of gateway.bus.open_bus: error frames, remote frames with
+    our ID, CAN FD frames with our ID and other IDs never reach recv()."""
+    state_id = CODEC.state.frame_id
+    rx = open_bus(BusConfig("socketcan", CHANNEL), (state_id,))
+    try:
+        sender = raw_bus(fd=True)
+        for msg in [
+            *_foreign_frames(),
+            can.Message(arbitration_id=state_id, is_remote_frame=True, dlc=8),
+        ]:
+            sender.send(msg)
+        ours = CODEC.encode(ArticulatedState("off", "none", 0.0, 0.0, 0.0)).message
+        sender.send(ours)
+        got = []
+        while (msg := rx.recv(timeout=1.0)) is not None:
+            got.append(msg)
+        assert [(m.arbitration_id, bytes(m.data), m.is_remote_frame) for m in got] == [
+            (state_id, bytes(ours.data), False)
+        ], got
+    finally:
+        rx.shutdown()
