@@ -24,6 +24,7 @@ class McapLog:
         self._lock = threading.Lock()  # Zenoh and CAN recorders write from their own threads
         self._sequence = 0
         self.messages = 0
+        self.error: OSError | None = None
 
     def write(self, topic: str, schema_name: str, message: Mapping[str, Any], t_sim: float) -> None:
         """Record one JSON message at sim time t_sim [s]."""
@@ -72,11 +73,28 @@ class McapLog:
             )
         return self._channels[topic]
 
+    def abandon(self, exc: OSError) -> None:
+        """After a write failure: stop writing; what reached the disk stays there."""
+        with self._lock:
+            self.error = self.error or exc
+            self._close_file()
+
     def close(self) -> None:
         with self._lock:
-            if not self._file.closed:
+            if self._file.closed:
+                return
+            try:
                 self._writer.finish()
-                self._file.close()
+            except OSError as exc:
+                self.error = self.error or exc
+            finally:
+                self._close_file()
+
+    def _close_file(self) -> None:
+        try:
+            self._file.close()  # flushes: may fail on a full disk, and then stays closed
+        except OSError as exc:
+            self.error = self.error or exc
 
     def __enter__(self) -> McapLog:
         return self

@@ -33,6 +33,7 @@ class ZenohRecorder:
         self.commands: dict[int, Command] = {}
         self.samples = 0
         self.undecodable = 0
+        self.error: OSError | None = None  # the first write failure (e.g. disk full)
         self._box: Mailbox[tuple[str, bytes, float]] = Mailbox(100_000)
         self._stop = threading.Event()
         self._sub = session.declare_subscriber(
@@ -45,7 +46,13 @@ class ZenohRecorder:
     def _drain(self) -> None:
         while not (self._stop.is_set() and len(self._box) == 0):
             for key, payload, t in self._box.get_all(0.05):
-                self._record(key, payload, t)
+                try:
+                    self._record(key, payload, t)
+                except OSError as exc:
+                    # Keep draining (the commands still count for the metrics), stop writing.
+                    self.error = self.error or exc
+                    self.mcap.abandon(exc)
+                    log.error("recording to %s failed: %s", self.mcap.path, exc)
 
     def _record(self, key: str, payload: bytes, t: float) -> None:
         self.samples += 1
@@ -82,6 +89,7 @@ class CanRecorder(can.Listener):
         self.db = cantools.database.load_file(str(DEFAULT_DBC))
         self.mcap, self.sim_time = mcap, sim_time
         self.frames = 0
+        self.error: OSError | None = None
         self._seen: list[tuple[can.Message, float]] = []
         self.paths = {"candump": out_dir / "can.log", "blf": out_dir / "can.blf"}
         self._bus = open_bus(bus, [])
@@ -89,7 +97,7 @@ class CanRecorder(can.Listener):
             can.CanutilsLogWriter(self.paths["candump"]),
             can.BLFWriter(self.paths["blf"]),
         ]
-        listeners = [self, *(_OnChannel(w) for w in self._writers)]
+        listeners = [self, *(_OnChannel(w, self) for w in self._writers)]
         self._notifier = can.Notifier(self._bus, listeners, timeout=0.05)
 
     def on_message_received(self, msg: can.Message) -> None:
@@ -100,11 +108,18 @@ class CanRecorder(can.Listener):
     def close(self) -> None:
         """Stop listening, finish the log files, then decode every frame into the MCAP file."""
         self._notifier.stop()
-        for writer in self._writers:
-            writer.stop()
         self._bus.shutdown()
-        for msg, t in self._seen:
-            self._decode_to_mcap(msg, t)
+        for writer in self._writers:
+            try:
+                writer.stop()
+            except OSError as exc:
+                self.error = self.error or exc
+        try:
+            for msg, t in self._seen:
+                self._decode_to_mcap(msg, t)
+        except OSError as exc:
+            self.error = self.error or exc
+            self.mcap.abandon(exc)
         self._seen.clear()
 
     def _decode_to_mcap(self, msg: can.Message, t: float) -> None:
@@ -122,11 +137,17 @@ class _OnChannel(can.Listener):
     """Log every frame as channel 0 / can0: the in-process channel name means nothing to a
     log reader (and BLF stores channels as small integers)."""
 
-    def __init__(self, writer: can.Listener) -> None:
-        self.writer = writer
+    def __init__(self, writer: can.Listener, owner: CanRecorder) -> None:
+        self.writer, self.owner = writer, owner
 
     def on_message_received(self, msg: can.Message) -> None:
-        self.writer.on_message_received(_with_channel(msg))
+        if self.owner.error is not None:
+            return
+        try:
+            self.writer.on_message_received(_with_channel(msg))
+        except OSError as exc:  # disk full: say so, and let the runner stop the loop
+            self.owner.error = exc
+            log.error("writing the CAN log failed: %s", exc)
 
 
 def _with_channel(msg: can.Message) -> can.Message:

@@ -14,6 +14,7 @@ import json
 import logging
 import math
 import os
+import shutil
 import time
 import uuid
 from collections.abc import Iterator
@@ -88,6 +89,7 @@ class RunContext:
     keys: KeySpace
     plant: PlantNode
     components: Components
+    outputs: tuple = ()  # recorders and files with an `error` attribute (None while fine)
 
 
 class RunHooks:
@@ -111,6 +113,7 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     steps = config.steps or len(reference) + round(STOP_TAIL_S / nmpc.Ts)
     if steps < 1:
         raise RunError(f"steps must be >= 1, got {steps}")
+    check_free_space(out, steps)
     keys = KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
     ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))
     with ExitStack() as stack:
@@ -140,13 +143,41 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         stack.callback(components.close)
         components.start()
         _wait_ready(plant, keys)
-        context = RunContext(config, keys, plant, components)
+        context = RunContext(config, keys, plant, components, (recorder, can_log, mcap))
         hooks.on_start(context)
         loop = _run_loop(context, steps, reference, hooks)
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
+    if loop.exit_reason == "completed" and (error := _output_error(context)):
+        loop.exit_reason = f"output_error: {error}"  # failed while the files were closed
     metrics = _metrics(loop, reference, recorder.commands, plant, gateway_counts, can_log.frames)
-    _write(out, loop, reference, recorder.commands, metrics, config)
+    try:
+        _write(out, loop, reference, recorder.commands, metrics, config)
+    except OSError as exc:
+        raise RunError(
+            f"the run ended ({loop.exit_reason}) but its results could not be written to {out}: "
+            f"{exc}; the CAN logs and MCAP written until then are kept"
+        ) from exc
     return RunResult(metrics, out, loop.exit_reason)
+
+
+BYTES_PER_STEP = 30_000  # MCAP + candump + BLF + trajectory, measured ~12 kB; twice for margin
+SPARE_BYTES = 5 << 20
+
+
+def check_free_space(out: Path, steps: int) -> None:
+    """Refuse to start a run that cannot be written whole."""
+    need = steps * BYTES_PER_STEP + SPARE_BYTES
+    free = shutil.disk_usage(out).free
+    if free < need:
+        raise RunError(
+            f"only {free / 1e6:.1f} MB free in {out}; a run of {steps} steps needs about "
+            f"{need / 1e6:.0f} MB"
+        )
+
+
+def _output_error(context: RunContext) -> str | None:
+    errors = [r.error for r in context.outputs if r.error is not None]
+    return str(errors[0]) if errors else None
 
 
 def prepare_output_dir(out: Path) -> Path:
@@ -255,6 +286,10 @@ def _run_loop(
                 break
             if not hooks.on_step(k, context, record):
                 loop.exit_reason = "stopped_by_hook"
+                break
+            if error := _output_error(context):
+                loop.exit_reason = f"output_error: {error}"
+                log.error("stopping the run at step %d: outputs cannot be written: %s", k, error)
                 break
     except FmuError as exc:
         loop.exit_reason = f"fmu_error: {exc}"

@@ -30,6 +30,7 @@ ROWS: dict[str, RowMaker] = {
     "fmu-bad-parameter": rows_inputs.fmu_bad_parameter,
     "fmu-bad-input": rows_inputs.fmu_bad_input,
     "output-read-only": rows_disk.output_read_only,
+    "output-disk-too-small": rows_disk.output_disk_too_small,
     "output-disk-full": rows_disk.output_disk_full,
     "access-control": access_control_row,
 }

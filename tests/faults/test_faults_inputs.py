@@ -32,6 +32,8 @@ def test_fmu_errors_are_clear_and_keep_partial_outputs(tmp_path: Path) -> None:
 def test_read_only_and_full_output_folders(tmp_path: Path) -> None:
     row = rows_disk.output_read_only(tmp_path)
     assert row.passed, row.observed
+    row = rows_disk.output_disk_too_small(tmp_path, steps=120)
+    assert row.passed, row.observed
     row = rows_disk.output_disk_full(tmp_path, steps=120)
     assert row.passed, row.observed
 
