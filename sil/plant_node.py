@@ -128,6 +128,7 @@ class PlantNode:
 
     def _receive_command(self, k: int, t: float) -> bool:
         if self.config.mode == "realtime":
+            self._drain_acks()  # nothing waits for them here, but they carry the link counts
             self.ecu.receive(t)
             return True
         ack = self._wait_ack(k)
@@ -137,6 +138,13 @@ class PlantNode:
             return False
         self.ecu.receive(t, until_counter=ack.counter, timeout=self.config.deadline_s)
         return True
+
+    def _drain_acks(self) -> None:
+        for payload in self._acks.get_all(0.0):
+            try:
+                self.last_gateway_counts = dict(decode(payload, GatewayAck).counts)
+            except ContractError as exc:
+                log.error("plant: ignored a malformed gateway ack: %s", exc)
 
     def _wait_ack(self, k: int) -> GatewayAck | None:
         deadline = time.monotonic() + self.config.deadline_s
