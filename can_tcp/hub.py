@@ -94,8 +94,11 @@ class CanHub:
         if self._stopping.is_set():
             return
         self._stopping.set()
-        if self._wakeup is not None:
-            self._wakeup[1].send(b"\0")
+        wakeup = self._wakeup
+        if wakeup is not None:
+            # The serving thread may be closing the pair right now (it saw _stopping): no matter.
+            with contextlib.suppress(OSError):
+                wakeup[1].send(b"\0")
         if self._serving:
             if self._thread is not None and self._thread is not threading.current_thread():
                 self._thread.join(timeout)
