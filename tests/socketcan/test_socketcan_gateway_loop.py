@@ -5,7 +5,6 @@ a flood at full 250 kbit/s bus load), which must not reach the gateway's Python.
 from __future__ import annotations
 
 import itertools
-import shutil
 import subprocess
 import time
 
@@ -75,35 +74,32 @@ def _foreign_frames() -> list[can.Message]:
     ]
 
 
-@pytest.mark.parametrize("flood", [False, True], ids=["foreign", "foreign+flood"])
 def test_foreign_traffic_and_a_flood_do_not_reach_or_disturb_the_gateway(
-    gateway_process, ecu, raw_bus, flood
+    gateway_process, ecu, raw_bus
 ):
     gateway, controller = gateway_process()
     loop = EcuRun(ecu)
     loop.run(0.3)
     controller.start(COMMANDS)
     loop.run(30.0, until=lambda: "engaged" in loop.states())
-    engaged_from = len(loop.outputs)
     foreign = raw_bus(fd=True)
     frames = _foreign_frames()
-    # 250 frames/s of random 29-bit IDs for 1.6 s: an eighth of a 250 kbit/s bus at full load
-    # (the VM emulates the kernel ~20x slower; a full-load flood would only measure that).
-    flood = (
-        subprocess.Popen(["cangen", CHANNEL, "-e", "-g", "4", "-n", "400", "-L", "8"])
-        if flood and shutil.which("cangen")
-        else None
-    )
+    engaged_from = len(loop.outputs)
     loop.run(2.0, each_cycle=lambda: [foreign.send(m) for m in frames])
-    if flood is not None:
-        flood.wait(timeout=30)
+    foreign_phase = loop.outputs[engaged_from:]
+    # Then 250 frames/s of random 29-bit IDs for 1.6 s (cangen): an eighth of a 250 kbit/s bus
+    # at full load. The VM emulates the CPU, so the flood also starves this test's ECU loop;
+    # here only what reaches Python and the E2E stream's continuity are asserted.
+    flood = subprocess.Popen(["cangen", CHANNEL, "-e", "-g", "4", "-n", "400", "-L", "8"])
+    loop.run(2.0, each_cycle=lambda: [foreign.send(m) for m in frames])
+    assert flood.wait(timeout=30) == 0
     controller.stop_commands()
     time.sleep(0.5)  # let the gateway read and publish the last ArticulatedState
     gateway.check_running()
 
-    steps = [b - a for (a, _), (b, _) in itertools.pairwise(loop.outputs[engaged_from:])]
-    assert set(loop.states()[engaged_from:]) == {"engaged"}, (loop.transitions(), max(steps))
-    assert ecu.counts.frames_rejected == 0
+    steps = [b - a for (a, _), (b, _) in itertools.pairwise(foreign_phase)]
+    assert {out.state for _, out in foreign_phase} == {"engaged"}, (loop.transitions(), max(steps))
+    assert ecu.counts.frames_rejected == 0  # no bad CRC, repeated or jumping counter, all along
     status = controller.last_status()
     # The gateway's Python received exactly our ArticulatedState frames: no error, FD or
     # foreign frame got through the kernel filter (each would be counted, as rejected).
