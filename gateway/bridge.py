@@ -1,8 +1,8 @@
 """The gateway process: Zenoh commands -> CAN frames, CAN ArticulatedState -> Zenoh ecu/status.
 
-Threads: one forwarder per Zenoh channel handler and one CAN reader feed a single event queue; one
-core thread owns GatewayCore and the bus writes, so the logic is single-threaded (deterministic
-under the lockstep clock) and no Zenoh callback ever blocks. In real time the core thread is also
+Threads: Zenoh callbacks (which only enqueue, never block) and one CAN reader feed a single event
+queue; one core thread owns GatewayCore and the bus writes, so the logic is single-threaded
+(deterministic under the lockstep clock). In real time the core thread is also
 the cyclic sender: when it dies the bus goes silent (no kernel-side periodic send).
 
 Clocks: `realtime` uses the wall clock (seconds since start); `lockstep` uses sim time, the
@@ -14,7 +14,7 @@ import logging
 import queue
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -103,12 +103,16 @@ class Gateway:
             "status": self._publisher(keys.ecu_status, contract_encoding(EcuStatus)),
             "ack": self._publisher(ack_key(keys), contract_encoding(GatewayAck)),
         }
-        self._subscribe(self._session.declare_subscriber(keys.nmpc_cmd), "cmd")
+        self._subscribe(self._session.declare_subscriber(keys.nmpc_cmd, self._enqueue("cmd")))
         if self.config.clock == "lockstep":
-            self._subscribe(self._session.declare_subscriber(keys.plant_state), "state")
+            self._subscribe(
+                self._session.declare_subscriber(keys.plant_state, self._enqueue("state"))
+            )
         liveliness = self._session.liveliness()
         self._subscribe(
-            liveliness.declare_subscriber(keys.alive("controller"), history=True), "alive"
+            liveliness.declare_subscriber(
+                keys.alive("controller"), self._enqueue("alive"), history=True
+            )
         )
         self._declared.append(liveliness.declare_token(keys.alive("gateway")))
         self._spawn(self._read_can, "gateway-can-rx")
@@ -120,7 +124,7 @@ class Gateway:
         self._stopping.set()
         self._events.put(_Event("stop"))
         for sub in self._subscribers:
-            sub.undeclare()  # ends the forwarders' iteration
+            sub.undeclare()  # no more callbacks after this
         for thread in self._threads:
             thread.join(timeout=5.0)
         for item in self._declared:
@@ -146,22 +150,27 @@ class Gateway:
         self._declared.append(publisher)
         return publisher
 
-    def _subscribe(self, subscriber: Any, kind: str) -> None:
+    def _subscribe(self, subscriber: Any) -> None:
         self._subscribers.append(subscriber)
-        self._spawn(lambda: self._forward(subscriber, kind), f"gateway-{kind}")
 
     def _spawn(self, target: Callable[[], None], name: str) -> None:
         thread = threading.Thread(target=target, name=name, daemon=True)
         self._threads.append(thread)
         thread.start()
 
-    def _forward(self, subscriber: Iterable[zenoh.Sample], kind: str) -> None:
-        for sample in subscriber:
+    def _enqueue(self, kind: str) -> Callable[[zenoh.Sample], None]:
+        """A Zenoh callback that only queues the sample for the core thread: it never blocks
+        (the queue is unbounded) and never calls back into Zenoh; one thread hop fewer than a
+        channel plus a forwarding thread."""
+
+        def callback(sample: zenoh.Sample) -> None:
             if kind == "alive":
                 value: Any = sample.kind == zenoh.SampleKind.PUT
             else:
                 value = sample.payload.to_bytes()
             self._events.put(_Event(kind, value, time.monotonic()))
+
+        return callback
 
     def _read_can(self) -> None:
         assert self._bus is not None
