@@ -16,6 +16,7 @@ from typing import Any
 import can
 
 EXTENDED_MASK = 0x1FFFFFFF
+CAN_RTR_FLAG = 0x40000000  # linux/can.h
 # Interfaces where python-can would filter in `recv` (see above): no filters given to them.
 SOFTWARE_FILTERED = ("virtual", "tcphub")
 
@@ -29,8 +30,11 @@ class BusConfig:
 
 
 def receive_filters(ids: Iterable[int]) -> list[can.typechecking.CanFilter]:
-    """Exact-match filters on 29-bit IDs (data frames; error frames are not subscribed)."""
-    return [{"can_id": i, "can_mask": EXTENDED_MASK, "extended": True} for i in sorted(set(ids))]
+    """Exact-match filters on 29-bit IDs, data frames only: the RTR bit is in the mask (with 0 in
+    the ID), so the kernel keeps remote frames with our IDs out too; error frames are not
+    subscribed at all."""
+    mask = EXTENDED_MASK | CAN_RTR_FLAG
+    return [{"can_id": i, "can_mask": mask, "extended": True} for i in sorted(set(ids))]
 
 
 def open_bus(config: BusConfig, receive_ids: Iterable[int]) -> can.BusABC:

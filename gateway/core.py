@@ -206,7 +206,7 @@ class GatewayCore:
                 frames.append(SpeedCommand(abs(v_f), self.config.speed_limit, direction))
             else:
                 frames.append(Heartbeat(self._heartbeat))
-                self._heartbeat = (self._heartbeat + 1) % HEARTBEAT_WRAP
+                self._heartbeat = _next_heartbeat(self._heartbeat)
         return [self.codec.encode(f).message for f in frames]
 
     def _update_curvature(self, v_f: float, omega1: float, omega2: float) -> float:
@@ -229,3 +229,8 @@ class GatewayCore:
         if now - since >= self.config.reengage_holdoff_s:
             self.sequencer.restart()
             self.counts.reengages += 1
+
+
+def _next_heartbeat(sequence: int) -> int:
+    """ISO 11783-7: 251 ("initial") once at start-up, then 0, 1, ..., 250, 0, ..."""
+    return 0 if sequence == HEARTBEAT_INITIAL else (sequence + 1) % HEARTBEAT_WRAP

@@ -178,13 +178,23 @@ def test_counter_check_accepts_steps_up_to_max_delta_and_flags_repeats_and_jumps
     assert check.check(11) == "first"
 
 
+def test_heartbeat_sequence_is_initial_then_0_to_250() -> None:
+    from gateway.core import _next_heartbeat
+
+    sequence = [251]
+    for _ in range(253):
+        sequence.append(_next_heartbeat(sequence[-1]))
+    assert sequence[:3] == [251, 0, 1] and sequence[251:254] == [250, 0, 1]
+    assert 251 not in sequence[1:]
+
+
 def test_bus_filters_are_exact_29_bit_matches_and_a_missing_socketcan_fails_clearly() -> None:
     import socket
 
     from gateway.bus import BusConfig, open_bus, receive_filters
 
     assert receive_filters([0x0CFF11F0]) == [
-        {"can_id": 0x0CFF11F0, "can_mask": 0x1FFFFFFF, "extended": True}
+        {"can_id": 0x0CFF11F0, "can_mask": 0x1FFFFFFF | 0x40000000, "extended": True}
     ]
     if hasattr(socket, "AF_CAN"):
         try:
