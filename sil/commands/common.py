@@ -6,6 +6,7 @@ import argparse
 import logging
 import signal
 import threading
+import time
 from pathlib import Path
 
 from contract import KeySpace, loopback
@@ -31,6 +32,20 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser, default_listen: int | N
     )
     group.add_argument("--prefix", default="tractor", help="key prefix (default tractor)")
     group.add_argument("--vehicle-id", default="sil", help="vehicle id in the keys (default sil)")
+
+
+def add_output_arguments(parser: argparse.ArgumentParser) -> None:
+    """--out, --no-progress and --verbose, as every run-like command has them."""
+    parser.add_argument(
+        "--out", type=Path, help="output folder (default: a new folder under runs/)"
+    )
+    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("-v", "--verbose", action="store_true")
+
+
+def output_dir(args: argparse.Namespace, label: str) -> Path:
+    """--out, or runs/<date-time>-<label>."""
+    return args.out or Path("runs") / time.strftime(f"%Y%m%d-%H%M%S-{label}")
 
 
 def zenoh_config_text(args: argparse.Namespace) -> str | Path:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import matplotlib
@@ -18,7 +17,7 @@ import numpy as np
 from contract import ContractError
 from controller.config import SOLVERS
 from controller.service import SCENARIOS
-from sil.commands.common import setup_logging
+from sil.commands.common import add_output_arguments, output_dir, setup_logging
 from sil.runner import RunConfig, RunError, run_sil
 
 MODELS = ("tractor", "trailer")
@@ -42,15 +41,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
     p.add_argument("--solver", choices=SOLVERS, default="fast")
     p.add_argument("--steps", type=int, help="number of Ts steps (default: whole scenario)")
-    p.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/)")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("-v", "--verbose", action="store_true")
+    add_output_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
-    out = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S-compare")
+    out = output_dir(args, "compare")
     metrics = {}
     try:
         for model in MODELS:

@@ -6,13 +6,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
-from pathlib import Path
 
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS
 from controller.service import SCENARIOS
-from sil.commands.common import add_zenoh_arguments, setup_logging, zenoh_config_text
+from sil.commands.common import (
+    add_output_arguments,
+    add_zenoh_arguments,
+    output_dir,
+    setup_logging,
+    zenoh_config_text,
+)
 from sil.runner import RunConfig, RunError, run_sil
 
 DEFAULT_PORT = 7447
@@ -34,9 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--can-interface", default="socketcan", help="python-can interface")
     p.add_argument("--can-channel", default="vcan0", help="CAN channel shared with the gateway")
     p.add_argument("--deadline", type=float, default=2.0, help="lockstep: s to wait per command")
-    p.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/)")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("-v", "--verbose", action="store_true")
+    add_output_arguments(p)
     add_zenoh_arguments(p, default_listen=DEFAULT_PORT)
     p.set_defaults(func=run)
 
@@ -44,7 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     config = RunConfig(
-        out=args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S-plant"),
+        out=output_dir(args, "plant"),
         scenario=args.scenario,
         controller=args.controller,
         mode=args.mode,

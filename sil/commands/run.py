@@ -5,13 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
-from pathlib import Path
 
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
 from controller.service import SCENARIOS
-from sil.commands.common import setup_logging
+from sil.commands.common import add_output_arguments, output_dir, setup_logging
 from sil.report import write_report
 from sil.runner import RunConfig, RunError, run_sil
 
@@ -45,15 +43,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--latency-steps", type=int, default=0, help="the published state is K steps old"
     )
-    p.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/)")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("-v", "--verbose", action="store_true")
+    add_output_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
-    out = args.out or Path("runs") / time.strftime(f"%Y%m%d-%H%M%S-{args.controller}")
+    out = output_dir(args, args.controller)
     config = RunConfig(
         out=out,
         scenario=args.scenario,
