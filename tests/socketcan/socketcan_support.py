@@ -21,8 +21,14 @@ import zenoh
 
 from contract import Command, EcuStatus, KeySpace, decode, encode, loopback
 from contract.zenoh_session import open_session
+from gateway.ecu_rules import EcuRulesConfig
 
 CHANNEL = os.environ.get("VCAN_CHANNEL", "vcan0")
+# The VM emulates its CPU (no KVM, ~20x slower Python): the gateway process or the test's ECU loop
+# can stall for 0.2-0.35 s. The ECU's receiver timeout in these tests is therefore 0.6 s instead
+# of 0.2 s, so that a stall of the emulator is not read as a gateway fault; the 0.2 s rule itself
+# is tested on the host (tests/gateway, tests/faults), where timing is real.
+VM_ECU_RULES = EcuRulesConfig(timeout_s=0.6)
 REPO = Path(__file__).resolve().parents[2]
 REQUIRE_ENV = "TRACTOR_SIL_REQUIRE_SOCKETCAN"  # set by tools/socketcan-test: skipping = failing
 STARTUP_TIMEOUT_S = 90.0  # Python starts ~20x slower in the VM (no KVM)

@@ -1,5 +1,5 @@
 """SIGKILL of the gateway process: the bus goes silent within one cycle (no kernel broadcast
-manager task survives it) and the ECU's 200 ms timeout fires."""
+manager task survives it) and the ECU's receiver timeout fires."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import os
 import time
 
 import pytest
-from socketcan_support import CHANNEL, EcuRun, recorded_commands
+from socketcan_support import CHANNEL, VM_ECU_RULES, EcuRun, recorded_commands
 
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
@@ -34,7 +34,7 @@ def test_sigkill_leaves_the_bus_silent_and_the_ecu_times_out(gateway_process, ra
     try:
         gateway, controller = gateway_process()
         assert _bcm_sockets() == []  # the gateway sends cyclically from its own thread
-        ecu = VirtualEcu(ecu_bus)
+        ecu = VirtualEcu(ecu_bus, VM_ECU_RULES)
         loop = EcuRun(ecu)
         controller.start(recorded_commands(20))
         loop.run(30.0, until=lambda: "engaged" in loop.states())
@@ -60,4 +60,5 @@ def test_sigkill_leaves_the_bus_silent_and_the_ecu_times_out(gateway_process, ra
     assert (fault[1].omega1, fault[1].omega2) == (0.0, 0.0)
     assert abs(outputs[-1][1].v_f) < abs(fault[1].v_f) or outputs[-1][1].v_f == 0.0  # ramping down
     fault_after = fault[0] - (t_kill - time.time() + time.monotonic() - loop.t0)
-    assert 0.0 < fault_after <= 0.5, fault_after  # 200 ms after the last frame, one loop cycle late
+    # The receiver timeout after the last frame, one ECU loop cycle (+ an emulator stall) late.
+    assert 0.0 < fault_after <= VM_ECU_RULES.timeout_s + 0.3, fault_after

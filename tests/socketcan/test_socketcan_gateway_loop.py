@@ -10,7 +10,14 @@ import time
 
 import can
 import pytest
-from socketcan_support import CHANNEL, EcuRun, filter_matches, recorded_commands, wait_for
+from socketcan_support import (
+    CHANNEL,
+    VM_ECU_RULES,
+    EcuRun,
+    filter_matches,
+    recorded_commands,
+    wait_for,
+)
 
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
@@ -26,7 +33,7 @@ COMMANDS = recorded_commands(40)
 @pytest.fixture
 def ecu():
     bus = open_bus(BusConfig("socketcan", CHANNEL), (CODEC.cmd.frame_id,))
-    yield VirtualEcu(bus)
+    yield VirtualEcu(bus, VM_ECU_RULES)
     bus.shutdown()
 
 
