@@ -223,11 +223,14 @@ class Candump:
 
 
 def filter_matches(can_id: int) -> list[int]:
-    """The kernel's per-socket 'matches' counters of CAN_RAW filters on exactly `can_id` (29-bit),
-    from /proc/net/can/rcvlist_fil: what the kernel delivered to those sockets."""
+    """The kernel's per-socket 'matches' counters of CAN_RAW filters on exactly `can_id` (29-bit):
+    what the kernel delivered to those sockets. An exact data-frame filter (EFF and RTR bits in
+    the mask) sits in the kernel's single-ID list rcvlist_eff; other masks in rcvlist_fil."""
     wanted = f"{can_id | CAN_EFF_FLAG:08x}"
     counts = []
-    for line in Path("/proc/net/can/rcvlist_fil").read_text().splitlines():
+    lists = ("rcvlist_eff", "rcvlist_fil")
+    lines = [ln for name in lists for ln in Path(f"/proc/net/can/{name}").read_text().splitlines()]
+    for line in lines:
         parts = line.split()
         if len(parts) >= 7 and parts[0] == CHANNEL and parts[1] == wanted:
             counts.append(int(parts[5]))
