@@ -6,19 +6,14 @@ import contextlib
 import json
 import math
 
+import json_strategies
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from contract import Command, ContractError, decode
 from contract.messages import MESSAGE_TYPES
 
-json_values = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8),
-    lambda inner: (
-        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4)
-    ),
-    max_leaves=20,
-)
+json_values = json_strategies.json_values()
 
 
 @settings(max_examples=300, deadline=None)

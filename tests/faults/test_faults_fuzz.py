@@ -7,6 +7,7 @@ import contextlib
 import json
 
 import can
+import json_strategies
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -15,13 +16,7 @@ from gateway.ack import GatewayAck
 from gateway.core import GatewayCore
 from gateway.frames import ArticulatedCmd
 
-json_values = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=6),
-    lambda inner: (
-        st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner, max_size=3)
-    ),
-    max_leaves=12,
-)
+json_values = json_strategies.json_values(max_size=3, max_leaves=12)
 
 
 @settings(max_examples=300, deadline=None)
