@@ -53,6 +53,11 @@ class KeySpace:
         return f"{self.root}/ecu/status"
 
     @property
+    def gateway_ack(self) -> str:
+        """Lockstep: the gateway's word that a command's frames are on the bus."""
+        return f"{self.root}/gateway/ack"
+
+    @property
     def can_frames(self) -> str:
         """Decoded CAN signals the gateway republishes for logging tools (optional)."""
         return f"{self.root}/can/frames"

@@ -26,6 +26,7 @@ from contract import (
     Command,
     ContractError,
     EcuStatus,
+    GatewayAck,
     KeySpace,
     PlantState,
     decode,
@@ -34,7 +35,6 @@ from contract import (
 )
 from contract import encoding as contract_encoding
 from contract.zenoh_session import config_from
-from gateway.ack import GatewayAck, ack_key
 from gateway.bus import BusConfig, open_bus
 from gateway.core import CoreConfig, Emission, GatewayCore
 
@@ -101,7 +101,7 @@ class Gateway:
         keys = self.config.keys
         self._publishers = {
             "status": self._publisher(keys.ecu_status, contract_encoding(EcuStatus)),
-            "ack": self._publisher(ack_key(keys), contract_encoding(GatewayAck)),
+            "ack": self._publisher(keys.gateway_ack, contract_encoding(GatewayAck)),
         }
         self._subscribe(self._session.declare_subscriber(keys.nmpc_cmd, self._enqueue("cmd")))
         if self.config.clock == "lockstep":

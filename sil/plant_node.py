@@ -19,10 +19,18 @@ import can
 import numpy as np
 import zenoh
 
-from contract import ContractError, KeySpace, PlantState, decode, encode, encoding, loopback
+from contract import (
+    ContractError,
+    GatewayAck,
+    KeySpace,
+    PlantState,
+    decode,
+    encode,
+    encoding,
+    loopback,
+)
 from contract.mailbox import Mailbox
 from contract.zenoh_session import open_session
-from gateway.ack import GatewayAck, ack_key
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
 from gateway.ecu_rules import EcuOutput, EcuRulesConfig
@@ -97,7 +105,7 @@ class PlantNode:
             raise
         self._acks: Mailbox[bytes] = Mailbox(64)
         self._ack_sub = self.session.declare_subscriber(
-            ack_key(config.keys), lambda sample: self._acks.put(sample.payload.to_bytes())
+            config.keys.gateway_ack, lambda sample: self._acks.put(sample.payload.to_bytes())
         )
         self._state_pub = self.session.declare_publisher(
             config.keys.plant_state,

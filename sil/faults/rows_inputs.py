@@ -10,7 +10,6 @@ import numpy as np
 
 from contract import Command, ContractError, decode, loopback
 from contract.zenoh_session import open_session
-from gateway.ack import ack_key
 from sil.faults.common import Hooks, LogCounter, Row, disengages, rounded, run
 from sil.faults.solver import FAILING_SOLVER, register_failing_solver, unregister_failing_solver
 from sil.fmu_plant import FmuError
@@ -134,7 +133,7 @@ class GarbageHooks(CommandLog):
         with open_session(loopback(None, ports)) as rogue:
             keys = context.keys
             targets = {"plant_state": keys.plant_state, "nmpc_cmd": keys.nmpc_cmd}
-            targets["ack"] = ack_key(keys)
+            targets["ack"] = keys.gateway_ack
             import time
 
             time.sleep(0.3)  # let the routes to every peer come up

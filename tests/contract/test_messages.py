@@ -11,6 +11,7 @@ from contract import (
     ConfigMessage,
     ContractError,
     EcuStatus,
+    GatewayAck,
     KeySpace,
     Plan,
     PlantState,
@@ -46,6 +47,7 @@ MESSAGES = [
     SolveReply(ok=True, command=Command(seq=0, t=0.0, u=(0.0, 0.0, 0.0))),
     SolveReply(ok=False, error="solver failed"),
     ConfigMessage(changes={"N": 40}),
+    GatewayAck(seq=3, t=0.3, counter=7, clamped=("v_f",), counts={"frames_sent": 12}),
 ]
 
 

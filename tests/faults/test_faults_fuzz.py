@@ -11,8 +11,7 @@ import json_strategies
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from contract import Command, ContractError, decode
-from gateway.ack import GatewayAck
+from contract import Command, ContractError, GatewayAck, decode
 from gateway.core import GatewayCore
 from gateway.frames import ArticulatedCmd
 

@@ -13,9 +13,8 @@ import can
 import pytest
 import zenoh
 
-from contract import Command, EcuStatus, KeySpace, PlantState, decode, encode, loopback
+from contract import Command, EcuStatus, GatewayAck, KeySpace, PlantState, decode, encode, loopback
 from contract import encoding as contract_encoding
-from gateway.ack import GatewayAck, ack_key
 from gateway.bridge import ClockMode, Gateway, GatewayConfig
 from gateway.bus import BusConfig
 from gateway.codec import CanCodec
@@ -128,7 +127,7 @@ def test_lockstep_commands_become_frames_the_ecu_applies_then_liveliness_loss_st
     token = loop.controller.liveliness().declare_token(KEYS.alive("controller"))
     cmd_pub = _publisher(loop.controller, KEYS.nmpc_cmd, Command)
     state_pub = _publisher(loop.plant, KEYS.plant_state, PlantState)
-    acks = loop.plant.declare_subscriber(ack_key(KEYS))
+    acks = loop.plant.declare_subscriber(KEYS.gateway_ack)
     statuses = loop.plant.declare_subscriber(KEYS.ecu_status)
     time.sleep(0.2)  # the two subscriptions propagate to the gateway's session
     applied = []
