@@ -85,10 +85,3 @@ def _parse(data: bytes) -> dict[str, Any]:
 def _reject_constant(name: str) -> float:
     # Python's json accepts NaN/Infinity literals; the contract does not.
     raise ContractError(f"non-finite number {name} in payload")
-
-
-def assert_finite(values: Any) -> None:
-    """For producers: refuse to publish non-finite numbers (raises ContractError)."""
-    for v in values:
-        if not math.isfinite(v):
-            raise ContractError(f"non-finite value {v!r}")

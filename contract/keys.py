@@ -57,11 +57,6 @@ class KeySpace:
         """Lockstep: the gateway's word that a command's frames are on the bus."""
         return f"{self.root}/gateway/ack"
 
-    @property
-    def can_frames(self) -> str:
-        """Decoded CAN signals the gateway republishes for logging tools (optional)."""
-        return f"{self.root}/can/frames"
-
     def alive(self, component: str) -> str:
         if component not in COMPONENTS:
             raise ContractError(f"unknown component {component!r}; known: {COMPONENTS}")

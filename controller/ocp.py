@@ -89,8 +89,3 @@ def reference_window(ref_states: np.ndarray, t: int, N: int) -> np.ndarray:
         raise ValueError(f"step index must be an integer >= 0, got {t!r}")
     idx = np.minimum(np.arange(t, t + N + 1), ref.shape[0] - 1)
     return ref[idx]
-
-
-def shift_plan(plan: np.ndarray) -> np.ndarray:
-    """Warm start by shifting one step: drop the first row, repeat the last."""
-    return np.concatenate([plan[1:], plan[-1:]], axis=0)

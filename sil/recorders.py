@@ -74,10 +74,6 @@ class ZenohRecorder:
         self._thread.join(timeout=10.0)
 
 
-def _number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and value == value
-
-
 class CanRecorder(can.Listener):
     """Its own handle on the bus, unfiltered: what a `candump -L any` beside the tractor sees.
 
