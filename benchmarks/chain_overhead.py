@@ -23,7 +23,8 @@ import numpy as np
 from controller.config import NmpcConfig
 from controller.guidance import Guidance
 from controller.model import STATE_NAMES
-from sil.closed_loop import scenario_reference, start_state
+from controller.reference import scenario_reference
+from sil.closed_loop import start_state
 from sil.fmu_plant import FmuPlant
 from sil.runner import RunConfig, RunContext, RunHooks, run_sil
 

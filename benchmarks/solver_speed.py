@@ -24,13 +24,9 @@ from controller.baseline import BaselineSolver  # noqa: E402
 from controller.config import NmpcConfig  # noqa: E402
 from controller.fast import FastSolver  # noqa: E402
 from controller.guidance import Guidance  # noqa: E402
+from controller.reference import scenario_reference  # noqa: E402
 from controller.solver_api import SolveResult  # noqa: E402
-from sil.closed_loop import (  # noqa: E402
-    metrics_for,
-    run_closed_loop,
-    scenario_reference,
-    start_state,
-)
+from sil.closed_loop import metrics_for, run_closed_loop, start_state  # noqa: E402
 from sil.fmu_plant import FmuPlant  # noqa: E402
 
 

@@ -415,3 +415,12 @@ def _check_positive(name: str, value: object) -> None:
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     if value <= 0:
         raise ValueError(f"{name} must be > 0, got {value}")
+
+
+SCENARIOS = ("paper-field",)  # named paths, for the command line and the config queryable
+
+
+def scenario_reference(name: str, Ts: float) -> ReferencePath:
+    if name == "paper-field":
+        return paper_field(Ts=Ts)
+    raise ValueError(f"unknown scenario {name!r}; known: {SCENARIOS}")

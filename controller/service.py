@@ -38,19 +38,12 @@ from controller.config import NmpcConfig
 from controller.guidance import Command as GuidanceCommand
 from controller.guidance import Guidance
 from controller.model import VehicleParams
-from controller.reference import ReferencePath, paper_field
+from controller.reference import scenario_reference
 
 log = logging.getLogger("tractor_sil.controller")
 
 MODES = {"nmpc": "track", "fallback": "fallback", "stop": "stop"}
-SCENARIOS = ("paper-field",)
 POLL_S = 0.05  # worker wake-up to notice a stop request
-
-
-def scenario_reference(name: str, Ts: float) -> ReferencePath:
-    if name == "paper-field":
-        return paper_field(Ts=Ts)
-    raise ValueError(f"unknown scenario {name!r}; known: {SCENARIOS}")
 
 
 @dataclasses.dataclass

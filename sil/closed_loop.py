@@ -16,10 +16,9 @@ import numpy as np
 from controller.config import NmpcConfig
 from controller.guidance import Command, Guidance
 from controller.model import STATE_NAMES, controller_to_plant, plant_to_controller
-from controller.reference import ReferencePath, paper_field
+from controller.reference import ReferencePath
 from sil.metrics import compute_metrics
 
-SCENARIOS = ("paper-field",)
 STOP_TAIL_S = 3.0  # run on after the reference ends so the final stop is part of the log
 
 
@@ -28,12 +27,6 @@ class Plant(Protocol):
     def do_step(self, dt: float) -> None: ...
     def state(self) -> np.ndarray: ...
     def outputs(self) -> dict[str, float]: ...
-
-
-def scenario_reference(name: str, Ts: float) -> ReferencePath:
-    if name == "paper-field":
-        return paper_field(Ts=Ts)
-    raise ValueError(f"unknown scenario {name!r}; known: {SCENARIOS}")
 
 
 def start_state(config: NmpcConfig, reference: ReferencePath) -> np.ndarray:

@@ -10,7 +10,6 @@ no router), and the gateway and the ECU share a python-can bus. Layouts:
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import os
@@ -29,8 +28,7 @@ from can_tcp import CanHub
 from contract import Command, KeySpace
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
-from controller.reference import ReferencePath
-from controller.service import scenario_reference
+from controller.reference import ReferencePath, scenario_reference
 from gateway.bus import BusConfig
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
@@ -383,4 +381,3 @@ def _write(
 ) -> None:
     info = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(config).items()}
     write_outputs(out, _as_log(loop, commands), reference, metrics, {"run": info})
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")

@@ -10,14 +10,8 @@ from pathlib import Path
 
 from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
 from controller.guidance import Guidance
-from sil.closed_loop import (
-    SCENARIOS,
-    metrics_for,
-    run_closed_loop,
-    scenario_reference,
-    start_state,
-    write_outputs,
-)
+from controller.reference import SCENARIOS, scenario_reference
+from sil.closed_loop import metrics_for, run_closed_loop, start_state, write_outputs
 from sil.fmu_plant import FmuError, FmuPlant
 
 

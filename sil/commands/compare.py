@@ -16,7 +16,7 @@ import numpy as np
 
 from contract import ContractError
 from controller.config import SOLVERS
-from controller.service import SCENARIOS
+from controller.reference import SCENARIOS
 from sil.commands.common import add_output_arguments, output_dir, setup_logging
 from sil.runner import RunConfig, RunError, run_sil
 

@@ -8,7 +8,8 @@ import sys
 from contract import ContractError
 from contract.zenoh_session import open_session
 from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
-from controller.service import SCENARIOS, NmpcService
+from controller.reference import SCENARIOS
+from controller.service import NmpcService
 from sil.commands.common import (
     add_zenoh_arguments,
     key_space,

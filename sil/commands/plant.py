@@ -9,7 +9,7 @@ import sys
 
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS
-from controller.service import SCENARIOS
+from controller.reference import SCENARIOS
 from sil.commands.common import (
     add_output_arguments,
     add_zenoh_arguments,

@@ -8,7 +8,7 @@ import sys
 
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
-from controller.service import SCENARIOS
+from controller.reference import SCENARIOS
 from sil.commands.common import add_output_arguments, output_dir, setup_logging
 from sil.report import write_report
 from sil.runner import RunConfig, RunError, run_sil

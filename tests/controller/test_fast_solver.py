@@ -11,8 +11,8 @@ from controller.fast import FastOptions, FastSolver
 from controller.guidance import Guidance
 from controller.obstacles import Ellipse
 from controller.ocp import reference_window
-from controller.reference import paper_field
-from sil.closed_loop import metrics_for, run_closed_loop, scenario_reference, start_state
+from controller.reference import paper_field, scenario_reference
+from sil.closed_loop import metrics_for, run_closed_loop, start_state
 from sil.fmu_plant import FmuPlant
 
 REFERENCE = paper_field(Ts=0.1).states()

@@ -13,7 +13,8 @@ from mcap.reader import make_reader
 
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
-from sil.closed_loop import run_closed_loop, scenario_reference, start_state
+from controller.reference import scenario_reference
+from sil.closed_loop import run_closed_loop, start_state
 from sil.fmu_plant import FmuPlant
 from sil.runner import RunConfig, RunError, run_sil
 
