@@ -149,10 +149,17 @@ class PlantNode:
 
     def _drain_acks(self) -> None:
         for payload in self._acks.get_all(0.0):
-            try:
-                self.last_gateway_counts = dict(decode(payload, GatewayAck).counts)
-            except ContractError as exc:
-                log.error("plant: ignored a malformed gateway ack: %s", exc)
+            self._take_ack(payload)
+
+    def _take_ack(self, payload: bytes) -> GatewayAck | None:
+        """Decode an ack and keep its link counts; None (logged) for a malformed one."""
+        try:
+            ack = decode(payload, GatewayAck)
+        except ContractError as exc:
+            log.error("plant: ignored a malformed gateway ack: %s", exc)
+            return None
+        self.last_gateway_counts = dict(ack.counts)
+        return ack
 
     def _wait_ack(self, k: int) -> GatewayAck | None:
         deadline = time.monotonic() + self.config.deadline_s
@@ -160,13 +167,8 @@ class PlantNode:
             payload = self._acks.get(left)
             if payload is None:
                 return None
-            try:
-                ack = decode(payload, GatewayAck)
-            except ContractError as exc:
-                log.error("plant: ignored a malformed gateway ack: %s", exc)
-                continue
-            self.last_gateway_counts = dict(ack.counts)
-            if ack.seq == k:
+            ack = self._take_ack(payload)
+            if ack is not None and ack.seq == k:
                 return ack
             # acks of earlier steps arrive late after a missed deadline: stale, dropped
         return None

@@ -275,7 +275,7 @@ def _run_loop(
                 time.sleep(max(0.0, start + k * plant.config.Ts - time.perf_counter()))
             record = plant.step(k)
             loop.records.append(record)
-            progress.update(k, time.perf_counter() - start, _cross_track(record, reference, k))
+            progress.update(k, time.perf_counter() - start, _reference_error(record, reference, k))
             engaged_once |= record.applied.engaged
             idle = engaged_once and not record.applied.engaged and abs(record.applied.v_f) < 1e-9
             idle_since = (idle_since if idle_since is not None else record.t) if idle else None
@@ -302,7 +302,8 @@ def _run_loop(
     return loop
 
 
-def _cross_track(record: object, reference: ReferencePath, k: int) -> float:
+def _reference_error(record: object, reference: ReferencePath, k: int) -> float:
+    """Distance of the trailer axle from its time-indexed reference sample (progress line)."""
     i = min(k, len(reference) - 1)
     return float(np.hypot(*(record.x_true[:2] - reference.xy[i])))  # type: ignore[attr-defined]
 
