@@ -36,6 +36,8 @@ from gateway.watch import CommandWatch
 
 HEARTBEAT_INITIAL = 251
 HEARTBEAT_WRAP = 251  # sequence runs 0..250
+# Longer than this, a tractor would drive on a dead controller's last command for too long.
+MAX_COMMAND_TIMEOUT_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,26 @@ class CoreConfig:
     auto_reengage: bool = True  # re-run the handshake when the ECU reports a fault
     reengage_holdoff_s: float = 0.25  # ignore fault reports this long after engaging (in flight)
     geometry: Geometry = field(default_factory=Geometry)
+
+    def __post_init__(self) -> None:
+        _check_range("command_timeout_s", self.command_timeout_s, 0.0, MAX_COMMAND_TIMEOUT_S)
+        _check_range("cmd_cycle_s", self.cmd_cycle_s, 0.0, 0.1)
+        if self.cmd_cycle_s < 0.02:
+            raise ValueError(
+                f"cmd_cycle_s must be at least 0.02 s (the DBC), got {self.cmd_cycle_s}"
+            )
+        _check_range("iso_cycle_s", self.iso_cycle_s, 0.0, 1.0)
+        _check_range("speed_limit", self.speed_limit, 0.0, 30.0)
+        if not (math.isfinite(self.reengage_holdoff_s) and 0.0 <= self.reengage_holdoff_s <= 5.0):
+            raise ValueError(
+                f"reengage_holdoff_s must be in [0, 5] s, got {self.reengage_holdoff_s}"
+            )
+
+
+def _check_range(name: str, value: float, low: float, high: float) -> None:
+    """`low < value <= high` and finite, else a ValueError naming the option."""
+    if not (isinstance(value, int | float) and math.isfinite(value) and low < value <= high):
+        raise ValueError(f"{name} must be a number in ({low:g}, {high:g}], got {value!r}")
 
 
 @dataclass

@@ -10,6 +10,7 @@ import can
 from contract import ContractError
 from gateway.bridge import Gateway, GatewayConfig
 from gateway.bus import BusConfig
+from gateway.core import MAX_COMMAND_TIMEOUT_S, CoreConfig
 from sil.commands.common import (
     add_zenoh_arguments,
     key_space,
@@ -29,6 +30,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--channel", default="vcan0", help="CAN channel, e.g. vcan0 or can0")
     parser.add_argument("--bitrate", type=int, help="for interfaces that set it (not socketcan)")
     parser.add_argument("--clock", choices=("realtime", "lockstep"), default="realtime")
+    parser.add_argument(
+        "--command-timeout",
+        type=float,
+        default=CoreConfig.command_timeout_s,
+        metavar="S",
+        help="send off once no command came for this long (default %(default)s s, at most "
+        f"{MAX_COMMAND_TIMEOUT_S:g} s)",
+    )
     parser.add_argument("-v", "--verbose", action="store_true")
     add_zenoh_arguments(parser, default_listen=DEFAULT_PORT)
     parser.set_defaults(func=run)
@@ -43,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
             allow_remote=args.allow_remote,
             bus=BusConfig(args.interface, args.channel, args.bitrate),
             clock=args.clock,
+            core=CoreConfig(command_timeout_s=args.command_timeout),
         )
         gateway = Gateway(config)
         gateway.start()

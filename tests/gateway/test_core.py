@@ -139,3 +139,41 @@ def test_gsc_curvature_follows_the_command_and_the_measured_angles() -> None:
     gsc = [CODEC.decode(m) for m in emission.messages if m.arbitration_id == CODEC.gsc.frame_id]
     # gamma = phi = 0: theta_r_dot = 0, so kappa = (omega1 + omega2) / v_f = 0.1 1/m
     assert gsc[0].curvature == pytest.approx(0.1, abs=2.5e-4) and gsc[0].intended_to_steer
+
+
+@pytest.mark.parametrize(
+    "option",
+    [
+        {"command_timeout_s": 0.0},
+        {"command_timeout_s": -0.2},
+        {"command_timeout_s": math.nan},
+        {"command_timeout_s": 2.5},  # beyond MAX_COMMAND_TIMEOUT_S
+        {"cmd_cycle_s": 0.01},  # the DBC allows 20-100 ms
+        {"cmd_cycle_s": 0.2},
+        {"iso_cycle_s": math.inf},
+        {"speed_limit": 0.0},
+        {"reengage_holdoff_s": -1.0},
+        {"command_timeout_s": "0.2"},
+    ],
+)
+def test_core_config_rejects_values_out_of_range(option: dict) -> None:
+    name = next(iter(option))
+    with pytest.raises(ValueError, match=name):
+        CoreConfig(**option)
+
+
+def test_a_longer_command_timeout_keeps_the_stream_fresh_that_long() -> None:
+    core = GatewayCore(CoreConfig(command_timeout_s=1.0))
+    core.set_alive(0.0, True)
+    core.on_command(0.0, cmd(0, 0.0), lockstep=True)
+    assert commands_in(core.on_tick(0.9)) == []  # fresh at 0.9 s: nothing due in lockstep
+    stale = commands_in(core.on_tick(1.05))
+    assert [(f.mode, f.stop_reason) for f in stale] == [("off", "command_timeout")]
+
+
+def test_the_gateway_command_refuses_a_command_timeout_out_of_range(capsys, free_port) -> None:
+    from sil.cli import main
+
+    port = str(free_port())
+    assert main(["gateway", "--command-timeout", "nan", "--listen", port]) == 2
+    assert "command_timeout_s must be a number in (0, 2]" in capsys.readouterr().err

@@ -14,6 +14,7 @@ import cantools
 import pytest
 from cantools.autosar.end_to_end import compute_profile2_crc
 from socketcan_support import (
+    VM_TIMEOUT_S,
     Candump,
     Controller,
     GatewayProcess,
@@ -47,7 +48,7 @@ def capture(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, list
         controller.start(COMMANDS)
         time.sleep(0.05 * len(COMMANDS) + 0.5)
         controller.stop_commands()
-        time.sleep(1.0)  # the stream is stale: off frames with StopReason command_timeout
+        time.sleep(VM_TIMEOUT_S + 1.0)  # stale stream: off frames with StopReason command_timeout
     finally:
         controller.close()
         assert gateway.stop() == 0, gateway.log()

@@ -7,7 +7,7 @@ import os
 import time
 
 import pytest
-from socketcan_support import CHANNEL, VM_ECU_RULES, EcuRun, recorded_commands
+from socketcan_support import CHANNEL, VM_ECU_RULES, VM_TIMEOUT_S, EcuRun, recorded_commands
 
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
@@ -44,7 +44,7 @@ def test_sigkill_leaves_the_bus_silent_and_the_ecu_times_out(gateway_process, ra
             pass  # only what comes after the kill matters
         t_kill = gateway.kill()
         killed_from = len(loop.outputs)
-        loop.run(1.0)
+        loop.run(VM_TIMEOUT_S + 1.0)
         after = []
         while (msg := monitor.recv(timeout=0.1)) is not None:
             after.append(msg)
@@ -52,7 +52,7 @@ def test_sigkill_leaves_the_bus_silent_and_the_ecu_times_out(gateway_process, ra
         ecu_bus.shutdown()
 
     late = [m for m in after if m.timestamp > t_kill + CYCLE_S]
-    assert late == [], late  # silent within one cycle, and for the whole second after
+    assert late == [], late  # silent within one cycle, and for the whole time after
     assert _bcm_sockets() == []
     outputs = [(now, out) for now, out in loop.outputs[killed_from:]]
     fault = next(((now, out) for now, out in outputs if out.state == "fault"), None)

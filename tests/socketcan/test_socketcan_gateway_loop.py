@@ -13,6 +13,7 @@ import pytest
 from socketcan_support import (
     CHANNEL,
     VM_ECU_RULES,
+    VM_TIMEOUT_S,
     EcuRun,
     filter_matches,
     recorded_commands,
@@ -46,7 +47,7 @@ def test_plant_ecu_gateway_loop_over_vcan(gateway_process, ecu):
         loop.run(30.0, until=lambda: "engaged" in loop.states())
         loop.run(2.0)  # engaged: the commands drive the plant
         controller.stop_commands()
-        loop.run(0.6)  # the gateway sends off (command_timeout): the ECU disengages
+        loop.run(VM_TIMEOUT_S + 1.0)  # the gateway sends off (command_timeout): the ECU disengages
         x = plant.state()
     gateway.check_running()
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import can
 import pytest
-from socketcan_support import CHANNEL, Candump, recorded_commands
+from socketcan_support import CHANNEL, VM_ECU_RULES, Candump, recorded_commands
 
 from contract import Command
 from gateway.bus import BusConfig, open_bus
@@ -24,12 +24,14 @@ from gateway.ecu_rules import EcuRules
 pytestmark = pytest.mark.socketcan
 CODEC = CanCodec()
 COMMANDS = recorded_commands(24)
-Reaction = tuple[int, str, str, str, float, float, float]  # counter, mode, state, exit, inputs
+# counter, mode, state, exit, v_f, omega1, omega2, receive time from the first frame
+Reaction = tuple[int, str, str, str, float, float, float, float]
 
 
 def _react(bus: can.BusABC, frames: int, timeout: float) -> list[Reaction]:
-    """The ECU's receiver rules on each ArticulatedCmd frame, at its kernel receive time."""
-    rules, out, t0 = EcuRules(), [], None
+    """The ECU's receiver rules on each ArticulatedCmd frame, at its kernel receive time (with the
+    VM's receiver timeout: a stall of the emulated player is not a fault of the log)."""
+    rules, out, t0 = EcuRules(VM_ECU_RULES), [], None
     deadline = time.monotonic() + timeout
     while len(out) < frames and time.monotonic() < deadline:
         msg = bus.recv(timeout=0.5)
@@ -40,7 +42,8 @@ def _react(bus: can.BusABC, frames: int, timeout: float) -> list[Reaction]:
         rules.on_frame(msg.timestamp - t0, frame)
         o = rules.update(msg.timestamp - t0)
         mode = getattr(frame, "mode", "rejected")
-        out.append((msg.data[1] & 15, mode, o.state, o.exit_code, o.v_f, o.omega1, o.omega2))
+        t = msg.timestamp - t0
+        out.append((msg.data[1] & 15, mode, o.state, o.exit_code, o.v_f, o.omega1, o.omega2, t))
     return out
 
 
@@ -121,6 +124,11 @@ def test_replayed_log_makes_the_ecu_react_as_in_the_original_run(original, playe
     finally:
         ecu_bus.shutdown()
     assert replay.returncode == 0, err
-    assert [r[:4] + r[5:] for r in reactions] == [r[:4] + r[5:] for r in expected]
-    # v_f ramps down at 5 m/s^2 while not engaged: frame timing jitter of a few ms shows in it.
-    assert [r[4] for r in reactions] == pytest.approx([r[4] for r in expected], abs=0.05)
+    assert [r[:4] + r[5:7] for r in reactions] == [r[:4] + r[5:7] for r in expected]
+    # While not engaged v_f ramps down at v_f_decel from the frame the ramp began on, both times
+    # relative to the first frame: a replay's timing differs from the original by dt (player and
+    # emulator jitter), so v_f may differ by up to v_f_decel * 2 * max|dt|, and by no more.
+    max_dt = max(abs(r[7] - e[7]) for r, e in zip(reactions, expected, strict=True))
+    bound = 2 * VM_ECU_RULES.v_f_decel * max_dt + 1e-3
+    v_f_error = max(abs(r[4] - e[4]) for r, e in zip(reactions, expected, strict=True))
+    assert v_f_error <= bound, (v_f_error, max_dt)
