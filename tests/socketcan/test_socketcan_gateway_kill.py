@@ -60,5 +60,6 @@ def test_sigkill_leaves_the_bus_silent_and_the_ecu_times_out(gateway_process, ra
     assert (fault[1].omega1, fault[1].omega2) == (0.0, 0.0)
     assert abs(outputs[-1][1].v_f) < abs(fault[1].v_f) or outputs[-1][1].v_f == 0.0  # ramping down
     fault_after = fault[0] - (t_kill - time.time() + time.monotonic() - loop.t0)
-    # The receiver timeout after the last frame, one ECU loop cycle (+ an emulator stall) late.
-    assert 0.0 < fault_after <= VM_ECU_RULES.timeout_s + 0.3, fault_after
+    # The receiver timeout after the last frame, one ECU loop cycle late, plus an emulator stall
+    # (up to ~0.35 s seen in the VM).
+    assert 0.0 < fault_after <= VM_ECU_RULES.timeout_s + CYCLE_S + 0.45, fault_after

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import itertools
 import subprocess
-import time
 
 import can
 import pytest
@@ -14,6 +13,7 @@ from socketcan_support import (
     CHANNEL,
     VM_ECU_RULES,
     VM_TIMEOUT_S,
+    Controller,
     EcuRun,
     filter_matches,
     recorded_commands,
@@ -59,14 +59,22 @@ def test_plant_ecu_gateway_loop_over_vcan(gateway_process, ecu):
     applied = {(round(o.v_f, 3), round(o.omega1, 4), round(o.omega2, 4)) for o in engaged}
     assert applied <= set(COMMANDS), applied - set(COMMANDS)  # exactly the recorded values
     assert x[0] > 1.0 and x[3] != 0.0 and x[5] != 0.0  # it drove and steered
-    # The gateway decoded our ArticulatedState frames and published them on Zenoh.
-    wait_for(lambda: controller.last_status() is not None, 5.0, "ecu/status")
+    # The gateway decoded our ArticulatedState frames and published them on Zenoh (one ecu/status
+    # per frame; in the VM the gateway may still be working through the last ones).
+    sent = ecu.counts.state_frames_sent
+    wait_for(lambda: _status_count(controller) >= sent - 2, 10.0, "ecu/status of the last frames")
     status = controller.last_status()
     assert status.state == "off" and status.exit_code == "remote_command_timeout"
     assert status.gamma == pytest.approx(x[3], abs=1e-4) and status.phi == pytest.approx(
         x[5], abs=1e-4
     )
     assert status.frames_rejected == 0 and status.frames_ok >= ecu.counts.state_frames_sent - 2
+
+
+def _status_count(controller: Controller) -> int:
+    """ArticulatedState frames the gateway has decoded, as its last ecu/status says."""
+    status = controller.last_status()
+    return -1 if status is None else status.frames_ok + status.frames_rejected
 
 
 def _foreign_frames() -> list[can.Message]:
@@ -102,7 +110,8 @@ def test_foreign_traffic_and_a_flood_do_not_reach_or_disturb_the_gateway(
     loop.run(2.0, each_cycle=lambda: [foreign.send(m) for m in frames])
     assert flood.wait(timeout=30) == 0
     controller.stop_commands()
-    time.sleep(0.5)  # let the gateway read and publish the last ArticulatedState
+    sent = ecu.counts.state_frames_sent
+    wait_for(lambda: _status_count(controller) >= sent, 10.0, "ecu/status of the last frames")
     gateway.check_running()
 
     steps = [b - a for (a, _), (b, _) in itertools.pairwise(foreign_phase)]
