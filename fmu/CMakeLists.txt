@@ -12,8 +12,8 @@ if(NOT EXISTS "${FMI_HEADERS_ROOT}/fmi2Functions.h" OR NOT EXISTS "${FMI_HEADERS
 endif()
 
 set(MODEL_IDENTIFIER ArticulatedTractorTrailer)
-set(MODEL_SOURCES src/model.c src/instance.c)
-set(MODEL_HEADERS src/model.h src/config.h src/instance.h)
+set(MODEL_SOURCES src/model.c src/instance.c src/snapshot.c)
+set(MODEL_HEADERS src/model.h src/config.h src/instance.h src/snapshot.h)
 
 if(WIN32)
   set(FMI2_PLATFORM win64)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import shutil
+import struct
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import TracebackType
@@ -38,6 +39,8 @@ INITIAL_PARAMETERS: dict[str, str] = {
     "phi": "phi0",
     "v_f": "v_f0",
 }
+# Where the time sits in a serialised FMU state (fmu/src/snapshot.h): after the 24-byte header.
+SNAPSHOT_TIME_OFFSET = 24
 T = TypeVar("T")
 FMI2_OK = 0
 FMI2_WARNING = 1
@@ -239,6 +242,33 @@ class FmuPlant:
         """Any variables by name (parameters, inputs, outputs, locals)."""
         slave = self._require_slave()
         return self._call("fmi2GetReal", lambda: slave.getReal([self._vr[n] for n in names]))
+
+    # ------------------------------------------------------------------ snapshots
+
+    def save_state(self) -> bytes:
+        """The whole FMU state (every variable and the time) as bytes, for `restore_state` on
+        this or another FmuPlant (fmi2GetFMUstate + fmi2SerializeFMUstate)."""
+        slave = self._require_slave()
+        handle = self._call("fmi2GetFMUstate", slave.getFMUstate)
+        try:
+            return self._call("fmi2SerializeFMUstate", lambda: slave.serializeFMUstate(handle))
+        finally:
+            slave.freeFMUstate(handle)
+
+    def restore_state(self, data: bytes) -> None:
+        """Back to a state from `save_state`: time, states, inputs and parameters. Bytes the FMU
+        refuses (corrupt, another model, NaN, unusable parameters) raise FmuError, change nothing."""
+        slave = self._require_slave()
+        blob = bytes(data)
+        handle = self._call("fmi2DeSerializeFMUstate", lambda: slave.deSerializeFMUstate(blob))
+        try:
+            self._call("fmi2SetFMUstate", lambda: slave.setFMUstate(handle))
+        finally:
+            slave.freeFMUstate(handle)
+        (self._time,) = struct.unpack_from("=d", blob, SNAPSHOT_TIME_OFFSET)
+        self._input_values[:] = self.get(list(INPUT_NAMES))
+        self._params = dict(zip(self._params, self.get(list(self._params)), strict=True))
+        self._fetch_outputs()
 
     # ------------------------------------------------------------------ helpers
 

@@ -5,6 +5,7 @@
 
 #include "fmi2Functions.h"
 #include "instance.h"
+#include "snapshot.h"
 
 #define INST ((Instance *)c)
 
@@ -129,36 +130,40 @@ NO_VARIABLES(fmi2SetInteger, fmi2Integer, const)
 NO_VARIABLES(fmi2SetBoolean, fmi2Boolean, const)
 NO_VARIABLES(fmi2SetString, fmi2String, const)
 
+#define STATE(p) ((Snapshot **)(p))
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    (void)FMUstate;
-    return unsupported(c, "fmi2GetFMUstate");
+    if (!c) return fmi2Error;
+    return (fmi2Status)snapshot_get(INST, "fmi2GetFMUstate", STATE(FMUstate));
 }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    (void)FMUstate;
-    return unsupported(c, "fmi2SetFMUstate");
+    if (!c) return fmi2Error;
+    return (fmi2Status)snapshot_set(INST, "fmi2SetFMUstate", (const Snapshot *)FMUstate);
 }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    (void)FMUstate;
-    return unsupported(c, "fmi2FreeFMUstate");
+    if (!c) return fmi2Error;
+    return (fmi2Status)snapshot_free(INST, "fmi2FreeFMUstate", STATE(FMUstate));
 }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    (void)FMUstate;
-    (void)size;
-    return unsupported(c, "fmi2SerializedFMUstateSize");
+    BEGIN("fmi2SerializedFMUstateSize", MODES_ANY);
+    if (!FMUstate || !size)
+        return (fmi2Status)instance_error(INST, "fmi2SerializedFMUstateSize: null argument");
+    *size = snapshot_serialized_size();
+    return fmi2OK;
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serialized[],
                                  size_t size) {
-    (void)FMUstate;
-    (void)serialized;
-    (void)size;
-    return unsupported(c, "fmi2SerializeFMUstate");
+    if (!c) return fmi2Error;
+    return (fmi2Status)snapshot_serialize(INST, "fmi2SerializeFMUstate",
+                                          (const Snapshot *)FMUstate,
+                                          (unsigned char *)serialized, size);
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serialized[], size_t size,
                                    fmi2FMUstate *FMUstate) {
-    (void)serialized;
-    (void)size;
-    (void)FMUstate;
-    return unsupported(c, "fmi2DeSerializeFMUstate");
+    if (!c) return fmi2Error;
+    return (fmi2Status)snapshot_deserialize(INST, "fmi2DeSerializeFMUstate",
+                                            (const unsigned char *)serialized, size,
+                                            STATE(FMUstate));
 }
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[],
                                         size_t nUnknown, const fmi2ValueReference vKnown[],

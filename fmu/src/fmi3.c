@@ -5,6 +5,7 @@
 
 #include "fmi3Functions.h"
 #include "instance.h"
+#include "snapshot.h"
 
 #define INST ((Instance *)instance)
 
@@ -403,39 +404,41 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
     return unsupported(instance, "fmi3GetVariableDependencies");
 }
 
+#define STATE(p) ((Snapshot **)(p))
+
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
-    (void)FMUState;
-    return unsupported(instance, "fmi3GetFMUState");
+    if (!instance) return fmi3Error;
+    return (fmi3Status)snapshot_get(INST, "fmi3GetFMUState", STATE(FMUState));
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    (void)FMUState;
-    return unsupported(instance, "fmi3SetFMUState");
+    if (!instance) return fmi3Error;
+    return (fmi3Status)snapshot_set(INST, "fmi3SetFMUState", (const Snapshot *)FMUState);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
-    (void)FMUState;
-    return unsupported(instance, "fmi3FreeFMUState");
+    if (!instance) return fmi3Error;
+    return (fmi3Status)snapshot_free(INST, "fmi3FreeFMUState", STATE(FMUState));
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t* size) {
-    (void)FMUState;
-    (void)size;
-    return unsupported(instance, "fmi3SerializedFMUStateSize");
+    BEGIN("fmi3SerializedFMUStateSize", MODES_ANY);
+    if (!FMUState || !size)
+        return (fmi3Status)instance_error(INST, "fmi3SerializedFMUStateSize: null argument");
+    *size = snapshot_serialized_size();
+    return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size) {
-    (void)FMUState;
-    (void)serializedState;
-    (void)size;
-    return unsupported(instance, "fmi3SerializeFMUState");
+    if (!instance) return fmi3Error;
+    return (fmi3Status)snapshot_serialize(INST, "fmi3SerializeFMUState",
+                                          (const Snapshot *)FMUState, serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState* FMUState) {
-    (void)serializedState;
-    (void)size;
-    (void)FMUState;
-    return unsupported(instance, "fmi3DeserializeFMUState");
+    if (!instance) return fmi3Error;
+    return (fmi3Status)snapshot_deserialize(INST, "fmi3DeserializeFMUState", serializedState,
+                                            size, STATE(FMUState));
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {

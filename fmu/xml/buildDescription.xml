@@ -4,6 +4,7 @@
     <SourceFileSet language="C99">
       <SourceFile name="model.c"/>
       <SourceFile name="instance.c"/>
+      <SourceFile name="snapshot.c"/>
       <SourceFile name="fmi3.c"/>
     </SourceFileSet>
   </BuildConfiguration>

@@ -1,18 +1,21 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="ArticulatedTractorTrailer" guid="{8c4e810f-3df3-4a00-8276-176fa3c9f000}"
   description="Kinematic articulated tractor with front steering towing a trailer (Murillo et al. 2022)" generationTool="tractor-sil (hand-written C)" numberOfEventIndicators="0">
-  <ModelExchange modelIdentifier="ArticulatedTractorTrailer" canNotUseMemoryManagementFunctions="true">
+  <ModelExchange modelIdentifier="ArticulatedTractorTrailer" canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true">
       <SourceFiles>
         <File name="model.c"/>
         <File name="instance.c"/>
+        <File name="snapshot.c"/>
         <File name="fmi2.c"/>
       </SourceFiles>
   </ModelExchange>
   <CoSimulation modelIdentifier="ArticulatedTractorTrailer" canHandleVariableCommunicationStepSize="true"
-    canNotUseMemoryManagementFunctions="true">
+    canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true">
       <SourceFiles>
         <File name="model.c"/>
         <File name="instance.c"/>
+        <File name="snapshot.c"/>
         <File name="fmi2.c"/>
       </SourceFiles>
   </CoSimulation>

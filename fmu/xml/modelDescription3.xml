@@ -2,7 +2,8 @@
 <fmiModelDescription fmiVersion="3.0" modelName="ArticulatedTractorTrailer" instantiationToken="{8c4e810f-3df3-4a00-8276-176fa3c9f003}"
   description="Kinematic articulated tractor with front steering towing a trailer (Murillo et al. 2022)" generationTool="tractor-sil (hand-written C)">
   <CoSimulation modelIdentifier="ArticulatedTractorTrailer" canHandleVariableCommunicationStepSize="true"
-    hasEventMode="false" canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false"/>
+    hasEventMode="false" canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false"
+    canGetAndSetFMUState="true" canSerializeFMUState="true"/>
   <UnitDefinitions>
     <Unit name="m"><BaseUnit m="1"/></Unit>
     <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>

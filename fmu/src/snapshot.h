@@ -1,0 +1,37 @@
+/* FMU state snapshots (FMI get/set/free FMUstate) and their byte form, FMI-version neutral.
+ * A snapshot holds everything a rollback needs: every real variable and the FMU time. The
+ * life-cycle mode is not part of it (restoring a state does not change which calls are allowed).
+ *
+ * Serialised form (native byte order; for the platform that wrote it):
+ *   "TSILSNAP" | u32 format version | u32 byte-order mark 0x01020304 | u32 N_REALS | u32 0 |
+ *   f64 time | f64 r[N_REALS] | u64 FNV-1a hash of every byte before it */
+#ifndef SNAPSHOT_H
+#define SNAPSHOT_H
+
+#include <stddef.h>
+
+#include "instance.h"
+
+typedef struct Snapshot Snapshot;
+
+/* Copies the instance into *state, allocating a snapshot when *state is NULL. */
+Status snapshot_get(Instance *inst, const char *function, Snapshot **state);
+
+/* Makes the instance's variables and time those of the snapshot. */
+Status snapshot_set(Instance *inst, const char *function, const Snapshot *state);
+
+/* Frees *state (NULL is allowed) and sets it to NULL. */
+Status snapshot_free(Instance *inst, const char *function, Snapshot **state);
+
+/* The size of every serialised snapshot of this model. */
+size_t snapshot_serialized_size(void);
+
+Status snapshot_serialize(Instance *inst, const char *function, const Snapshot *state,
+                          unsigned char *out, size_t size);
+
+/* Checks size, header, hash and values (finite, usable parameters) before anything is
+ * allocated; on any error *state is left as it was. */
+Status snapshot_deserialize(Instance *inst, const char *function, const unsigned char *in,
+                            size_t size, Snapshot **state);
+
+#endif

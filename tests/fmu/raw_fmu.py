@@ -1,0 +1,87 @@
+"""Raw FMI 2 / FMI 3 instances of the plant FMUs through fmpy, with the messages they log."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
+
+from sil.fmu_locator import fmu_path
+
+
+class Logged(list):
+    def last(self) -> str:
+        return self[-1] if self else ""
+
+
+def fmi2_callbacks(log: Logged) -> fmi2CallbackFunctions:
+    def logger(_env, _name, status, _category, message) -> None:
+        log.append(f"{status}:{message.decode()}")
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    return callbacks
+
+
+class Fmi2:
+    """A raw FMI 2 instance (CS or ME) and the messages it logged."""
+
+    def __init__(self, path: Path, kind: type = FMU2Slave) -> None:
+        md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.dir = extract(str(path))
+        self.fmu = kind(
+            guid=md.guid, unzipDirectory=self.dir, modelIdentifier=md.coSimulation.modelIdentifier
+        )
+        self.log = Logged()
+        self.fmu.instantiate(callbacks=fmi2_callbacks(self.log))
+
+    def init(self, **params: float) -> None:
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**params)
+        self.fmu.exitInitializationMode()
+
+    def set(self, **values: float) -> None:
+        if values:
+            self.fmu.setReal([self.vr[n] for n in values], list(values.values()))
+
+    def get(self, *names: str) -> list[float]:
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def expect_error(self, call, *fragments: str) -> None:
+        with pytest.raises(Exception, match="error"):
+            call()
+        for fragment in fragments:
+            assert fragment in self.log.last(), self.log.last()
+        assert self.log.last().startswith("3:")  # logged with status fmi2Error
+
+    def close(self) -> None:
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+class Fmi3:
+    def __init__(self) -> None:
+        path = fmu_path(3)
+        md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.dir = extract(str(path))
+        self.fmu = FMU3Slave(
+            guid=md.guid, unzipDirectory=self.dir, modelIdentifier=md.coSimulation.modelIdentifier
+        )
+        self.log = Logged()
+
+        def logger(_env, status, _category, message) -> None:
+            self.log.append(f"{status}:{message.decode()}")
+
+        self._logger = fmi3LogMessageCallback(logger)
+        self.fmu.instantiate(logMessage=self._logger)
+
+    def close(self) -> None:
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
