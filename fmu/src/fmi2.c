@@ -145,11 +145,9 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     return (fmi2Status)snapshot_free(INST, "fmi2FreeFMUstate", STATE(FMUstate));
 }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    BEGIN("fmi2SerializedFMUstateSize", MODES_ANY);
-    if (!FMUstate || !size)
-        return (fmi2Status)instance_error(INST, "fmi2SerializedFMUstateSize: null argument");
-    *size = snapshot_serialized_size();
-    return fmi2OK;
+    if (!c) return fmi2Error;
+    return (fmi2Status)snapshot_size(INST, "fmi2SerializedFMUstateSize",
+                                     (const Snapshot *)FMUstate, size);
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serialized[],
                                  size_t size) {

@@ -422,11 +422,9 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t* size) {
-    BEGIN("fmi3SerializedFMUStateSize", MODES_ANY);
-    if (!FMUState || !size)
-        return (fmi3Status)instance_error(INST, "fmi3SerializedFMUStateSize: null argument");
-    *size = snapshot_serialized_size();
-    return fmi3OK;
+    if (!instance) return fmi3Error;
+    return (fmi3Status)snapshot_size(INST, "fmi3SerializedFMUStateSize",
+                                     (const Snapshot *)FMUState, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size) {

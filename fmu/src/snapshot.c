@@ -18,6 +18,7 @@ struct Snapshot {
 #define HEADER_SIZE (MAGIC_SIZE + 4 * sizeof(uint32_t))
 #define BODY_SIZE ((1 + N_REALS) * sizeof(double))
 #define HASH_SIZE sizeof(uint64_t)
+#define SERIALIZED_SIZE (HEADER_SIZE + BODY_SIZE + HASH_SIZE)
 
 static uint64_t fnv1a(const unsigned char *bytes, size_t n) {
     uint64_t hash = 14695981039346656037ull;
@@ -28,15 +29,20 @@ static uint64_t fnv1a(const unsigned char *bytes, size_t n) {
     return hash;
 }
 
+/* Copies `from` into *state, allocating a snapshot when *state is NULL (FMI: reuse a given one). */
+static Status store(Instance *inst, const char *function, const Snapshot *from, Snapshot **state) {
+    Snapshot *target = *state ? *state : malloc(sizeof(Snapshot));
+    if (!target) return instance_error(inst, "%s: out of memory", function);
+    *target = *from;
+    *state = target;
+    return STATUS_OK;
+}
+
 Status snapshot_get(Instance *inst, const char *function, Snapshot **state) {
     if (!instance_allowed(inst, function, MODES_ANY)) return STATUS_ERROR;
     if (!state) return instance_error(inst, "%s: null state pointer", function);
-    Snapshot *snap = *state ? *state : calloc(1, sizeof(Snapshot));
-    if (!snap) return instance_error(inst, "%s: out of memory", function);
-    snap->model = inst->model;
-    snap->time = inst->time;
-    *state = snap;
-    return STATUS_OK;
+    const Snapshot now = {inst->model, inst->time};
+    return store(inst, function, &now, state);
 }
 
 Status snapshot_set(Instance *inst, const char *function, const Snapshot *state) {
@@ -55,7 +61,12 @@ Status snapshot_free(Instance *inst, const char *function, Snapshot **state) {
     return STATUS_OK;
 }
 
-size_t snapshot_serialized_size(void) { return HEADER_SIZE + BODY_SIZE + HASH_SIZE; }
+Status snapshot_size(Instance *inst, const char *function, const Snapshot *state, size_t *size) {
+    if (!instance_allowed(inst, function, MODES_ANY)) return STATUS_ERROR;
+    if (!state || !size) return instance_error(inst, "%s: null argument", function);
+    *size = SERIALIZED_SIZE;
+    return STATUS_OK;
+}
 
 static void put_u32(unsigned char **at, uint32_t value) {
     memcpy(*at, &value, sizeof(value));
@@ -73,9 +84,9 @@ Status snapshot_serialize(Instance *inst, const char *function, const Snapshot *
                           unsigned char *out, size_t size) {
     if (!instance_allowed(inst, function, MODES_ANY)) return STATUS_ERROR;
     if (!state || !out) return instance_error(inst, "%s: null state or buffer", function);
-    if (size < snapshot_serialized_size())
+    if (size < SERIALIZED_SIZE)
         return instance_error(inst, "%s: buffer of %zu bytes, %zu needed", function, size,
-                              snapshot_serialized_size());
+                              SERIALIZED_SIZE);
     unsigned char *at = out;
     memcpy(at, MAGIC, MAGIC_SIZE);
     at += MAGIC_SIZE;
@@ -93,7 +104,7 @@ Status snapshot_serialize(Instance *inst, const char *function, const Snapshot *
 
 /* Returns NULL when the bytes are a snapshot of this model, else what is wrong with them. */
 static const char *check_serialized(const unsigned char *in, size_t size) {
-    if (size != snapshot_serialized_size()) return "wrong size for a snapshot of this model";
+    if (size != SERIALIZED_SIZE) return "wrong size for a snapshot of this model";
     if (memcmp(in, MAGIC, MAGIC_SIZE) != 0) return "not a tractor-sil FMU state (bad magic)";
     const unsigned char *at = in + MAGIC_SIZE;
     if (get_u32(&at) != FORMAT_VERSION) return "unknown snapshot format version";
@@ -124,9 +135,5 @@ Status snapshot_deserialize(Instance *inst, const char *function, const unsigned
     char msg[256];
     if (!model_check_parameters(&snap.model, msg, sizeof(msg)))
         return instance_error(inst, "%s: invalid parameters: %s", function, msg);
-    Snapshot *target = *state ? *state : malloc(sizeof(Snapshot));
-    if (!target) return instance_error(inst, "%s: out of memory", function);
-    *target = snap;
-    *state = target;
-    return STATUS_OK;
+    return store(inst, function, &snap, state);
 }

@@ -23,8 +23,8 @@ Status snapshot_set(Instance *inst, const char *function, const Snapshot *state)
 /* Frees *state (NULL is allowed) and sets it to NULL. */
 Status snapshot_free(Instance *inst, const char *function, Snapshot **state);
 
-/* The size of every serialised snapshot of this model. */
-size_t snapshot_serialized_size(void);
+/* FMI's SerializedFMUstateSize: the size of every serialised snapshot of this model. */
+Status snapshot_size(Instance *inst, const char *function, const Snapshot *state, size_t *size);
 
 Status snapshot_serialize(Instance *inst, const char *function, const Snapshot *state,
                           unsigned char *out, size_t size);
