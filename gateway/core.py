@@ -52,23 +52,20 @@ class CoreConfig:
 
     def __post_init__(self) -> None:
         _check_range("command_timeout_s", self.command_timeout_s, 0.0, MAX_COMMAND_TIMEOUT_S)
-        _check_range("cmd_cycle_s", self.cmd_cycle_s, 0.0, 0.1)
-        if self.cmd_cycle_s < 0.02:
-            raise ValueError(
-                f"cmd_cycle_s must be at least 0.02 s (the DBC), got {self.cmd_cycle_s}"
-            )
+        _check_range("cmd_cycle_s", self.cmd_cycle_s, 0.02, 0.1, low_open=False)  # the DBC's
         _check_range("iso_cycle_s", self.iso_cycle_s, 0.0, 1.0)
         _check_range("speed_limit", self.speed_limit, 0.0, 30.0)
-        if not (math.isfinite(self.reengage_holdoff_s) and 0.0 <= self.reengage_holdoff_s <= 5.0):
-            raise ValueError(
-                f"reengage_holdoff_s must be in [0, 5] s, got {self.reengage_holdoff_s}"
-            )
+        _check_range("reengage_holdoff_s", self.reengage_holdoff_s, 0.0, 5.0, low_open=False)
 
 
-def _check_range(name: str, value: float, low: float, high: float) -> None:
-    """`low < value <= high` and finite, else a ValueError naming the option."""
-    if not (isinstance(value, int | float) and math.isfinite(value) and low < value <= high):
-        raise ValueError(f"{name} must be a number in ({low:g}, {high:g}], got {value!r}")
+def _check_range(
+    name: str, value: float, low: float, high: float, *, low_open: bool = True
+) -> None:
+    """A finite number in (low, high] (or [low, high]), else a ValueError naming the option."""
+    ok = isinstance(value, int | float) and math.isfinite(value) and value <= high
+    if not (ok and (low < value if low_open else low <= value)):
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+        raise ValueError(f"{name} must be a number in {interval}, got {value!r}")
 
 
 @dataclass

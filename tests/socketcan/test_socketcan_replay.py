@@ -38,11 +38,11 @@ def _react(bus: can.BusABC, frames: int, timeout: float) -> list[Reaction]:
         if msg is None:
             continue
         t0 = msg.timestamp if t0 is None else t0
-        frame = CODEC.decode(msg)
-        rules.on_frame(msg.timestamp - t0, frame)
-        o = rules.update(msg.timestamp - t0)
-        mode = getattr(frame, "mode", "rejected")
         t = msg.timestamp - t0
+        frame = CODEC.decode(msg)
+        rules.on_frame(t, frame)
+        o = rules.update(t)
+        mode = getattr(frame, "mode", "rejected")
         out.append((msg.data[1] & 15, mode, o.state, o.exit_code, o.v_f, o.omega1, o.omega2, t))
     return out
 
@@ -128,7 +128,8 @@ def test_replayed_log_makes_the_ecu_react_as_in_the_original_run(original, playe
     # While not engaged v_f ramps down at v_f_decel from the frame the ramp began on, both times
     # relative to the first frame: a replay's timing differs from the original by dt (player and
     # emulator jitter), so v_f may differ by up to v_f_decel * 2 * max|dt|, and by no more.
-    max_dt = max(abs(r[7] - e[7]) for r, e in zip(reactions, expected, strict=True))
+    pairs = list(zip(reactions, expected, strict=True))
+    max_dt = max(abs(r[7] - e[7]) for r, e in pairs)
     bound = 2 * VM_ECU_RULES.v_f_decel * max_dt + 1e-3
-    v_f_error = max(abs(r[4] - e[4]) for r, e in zip(reactions, expected, strict=True))
+    v_f_error = max(abs(r[4] - e[4]) for r, e in pairs)
     assert v_f_error <= bound, (v_f_error, max_dt)
