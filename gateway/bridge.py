@@ -6,7 +6,8 @@ queue; one core thread owns GatewayCore and the bus writes, so the logic is sing
 the cyclic sender: when it dies the bus goes silent (no kernel-side periodic send).
 
 Clocks: `realtime` uses the wall clock (seconds since start); `lockstep` uses sim time, the
-largest `t` seen on plant/state and nmpc/cmd, so timeouts run in sim time."""
+largest `t` seen on plant/state and on accepted nmpc/cmd (a future-dated command is refused and
+never moves the clock), so timeouts run in sim time."""
 
 from __future__ import annotations
 
@@ -95,7 +96,7 @@ class Gateway:
 
     def start(self) -> None:
         if self._bus is None:
-            self._bus = open_bus(self.config.bus, [self.core.codec.state.frame_id])
+            self._bus = open_bus(self.config.bus, self.core.codec.ecu_ids)
         zenoh_config = config_from(self.config.zenoh_config, allow_remote=self.config.allow_remote)
         self._session = zenoh.open(zenoh_config)
         keys = self.config.keys
@@ -240,7 +241,8 @@ class Gateway:
     def _command(self, command: Command) -> None:
         lockstep = not self._realtime
         emission = self.core.on_command(self._now(), command, lockstep=lockstep)
-        if lockstep:
+        if lockstep and self.core.watch.latest is command:
+            # Only an accepted command (at most the timeout ahead) may move the sim clock.
             self._sim_now = max(self._sim_now, command.t)
         self._send(emission)
 

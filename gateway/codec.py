@@ -21,10 +21,12 @@ from gateway.frames import (
     COMMAND_MODES,
     ENGAGEMENT_STATES,
     EXIT_CODES,
+    NO_SESSION,
     SPEED_DIRECTIONS,
     STOP_REASONS,
     ArticulatedCmd,
     ArticulatedState,
+    EcuSession,
     Encoded,
     Frame,
     GuidanceCommand,
@@ -51,6 +53,7 @@ class CanCodec:
         self.gsc = self.db.get_message_by_name("GuidanceSystemCommand")
         self.mssc = self.db.get_message_by_name("MachineSelectedSpeedCommand")
         self.heartbeat = self.db.get_message_by_name("Heartbeat")
+        self.session = self.db.get_message_by_name("EcuSession")
         self._by_id = {m.frame_id: m for m in self.db.messages}
 
     # ---- identities -------------------------------------------------------------------------
@@ -58,6 +61,11 @@ class CanCodec:
     def gateway_ids(self) -> tuple[int, ...]:
         """The frames the gateway sends."""
         return tuple(m.frame_id for m in (self.cmd, self.gsc, self.mssc, self.heartbeat))
+
+    @property
+    def ecu_ids(self) -> tuple[int, ...]:
+        """The frames the tractor ECU sends (what the gateway receives)."""
+        return (self.state.frame_id, self.session.frame_id)
 
     def cycle_s(self, message: DbcMessage) -> float:
         return float(message.cycle_time) / 1000.0
@@ -75,6 +83,8 @@ class CanCodec:
             return self._encode_cmd(frame)
         if isinstance(frame, ArticulatedState):
             return self._encode_state(frame)
+        if isinstance(frame, EcuSession):
+            return self._encode_session(frame)
         if isinstance(frame, GuidanceCommand):
             return self._encode_gsc(frame)
         if isinstance(frame, SpeedCommand):
@@ -90,7 +100,14 @@ class CanCodec:
             "StopReason": _choice(f.stop_reason, STOP_REASONS, "stop_reason"),
         }
         physical = {"SteerRate": f.omega2, "ArticulationRate": f.omega1, "FrontSpeed": f.v_f}
-        return self._protected(self.cmd, signals, physical)
+        return self._protected(self.cmd, signals, physical, _session_bytes(f.session))
+
+    def _encode_session(self, f: EcuSession) -> Encoded:
+        token = f.token
+        if isinstance(token, bool) or not isinstance(token, int) or not 0 < token < 1 << 32:
+            raise CodecError(f"session token must be an integer in 1..2^32-1, got {token!r}")
+        signals = {"AliveCounter": _counter(f.counter), "SessionToken": token}
+        return self._protected(self.session, signals, {})
 
     def _encode_state(self, f: ArticulatedState) -> Encoded:
         signals = {
@@ -124,14 +141,29 @@ class CanCodec:
             raise CodecError(f"heartbeat sequence must be in 0..251, got {f.sequence}")
         return self._plain(self.heartbeat, {"Sequence": f.sequence}, ())
 
+    def clamp_command(
+        self, u: tuple[float, float, float]
+    ) -> tuple[tuple[float, ...], tuple[str, ...]]:
+        """(v_f, omega1, omega2) limited to ArticulatedCmd's ranges, and the signals limited: the
+        one command every frame (ArticulatedCmd, GSC, MSSC) is computed from."""
+        names = ("FrontSpeed", "ArticulationRate", "SteerRate")
+        values, clamped = _clamp(
+            self.cmd, {n: _finite(v, n) for n, v in zip(names, u, strict=True)}
+        )
+        return tuple(values[n] for n in names), clamped
+
     def _protected(
-        self, message: DbcMessage, signals: dict[str, int], physical: dict[str, float]
+        self,
+        message: DbcMessage,
+        signals: dict[str, int],
+        physical: dict[str, float],
+        extra: bytes = b"",
     ) -> Encoded:
         values, clamped = _clamp(message, {k: _finite(v, k) for k, v in physical.items()})
         values |= signals
         # E2E P2: encode with CRC 0, compute the CRC over that data, encode again with it.
         draft = message.encode({**values, "CRC": 0}, strict=True)
-        crc = profile2_crc(draft, self.data_id(message))
+        crc = profile2_crc(draft + extra, self.data_id(message))
         data = message.encode({**values, "CRC": crc}, strict=True)
         return Encoded(_can_message(message, data), clamped)
 
@@ -143,13 +175,15 @@ class CanCodec:
         return Encoded(_can_message(message, data), clamped)
 
     # ---- decoding ---------------------------------------------------------------------------
-    def decode(self, msg: can.Message) -> Frame | Rejected:
+    def decode(self, msg: can.Message, session: int = NO_SESSION) -> Frame | Rejected:
+        """`session`: the receiving ECU's token, which an ArticulatedCmd's CRC must include (a
+        frame protected without a session, token 0, passes only as "off")."""
         try:
-            return self._decode(msg)
+            return self._decode(msg, session)
         except Exception as exc:
             return Rejected(_arbitration_id(msg), "bad_frame", f"undecodable: {exc}")
 
-    def _decode(self, msg: can.Message) -> Frame | Rejected:
+    def _decode(self, msg: can.Message, session: int) -> Frame | Rejected:
         arbitration_id = msg.arbitration_id
         if msg.is_error_frame:
             return Rejected(arbitration_id, "foreign", "error frame")
@@ -164,18 +198,38 @@ class CanCodec:
                 arbitration_id, "bad_frame", f"{message.name}: needs a classic 8-byte data frame"
             )
         raw = message.decode(data, decode_choices=False, scaling=False)
-        if message in (self.cmd, self.state):
-            crc = profile2_crc(data, self.data_id(message))
-            if raw["CRC"] != crc:
-                return Rejected(arbitration_id, "bad_crc", f"{message.name}: CRC mismatch")
+        if not self._crc_ok(message, data, raw, session):
+            return Rejected(arbitration_id, "bad_crc", f"{message.name}: CRC mismatch")
         physical = message.decode(data, decode_choices=False, scaling=True)
         out_of_range = _out_of_range(message, physical)
         if out_of_range:
             return Rejected(arbitration_id, "out_of_range", f"{message.name}: {out_of_range}")
-        return self._typed(message, raw, physical)
+        if message is self.cmd:
+            session = self._cmd_session(data, raw, session) or NO_SESSION
+        return self._typed(message, raw, physical, session)
+
+    def _crc_ok(
+        self, message: DbcMessage, data: bytes, raw: Mapping[str, Any], session: int
+    ) -> bool:
+        if message is self.cmd:
+            return self._cmd_session(data, raw, session) is not None
+        if message in (self.state, self.session):
+            return bool(raw["CRC"] == profile2_crc(data, self.data_id(message)))
+        return True  # the ISO frames carry no E2E protection
+
+    def _cmd_session(self, data: bytes, raw: Mapping[str, Any], session: int) -> int | None:
+        """The token the command's CRC was computed with: the receiver's, or none for an "off"
+        frame; None if neither matches (a corrupt frame or another session's)."""
+        data_id = self.data_id(self.cmd)
+        if raw["CRC"] == profile2_crc(data + _session_bytes(session), data_id):
+            return session
+        off = raw["Mode"] == COMMAND_MODES.index("off")
+        if off and raw["CRC"] == profile2_crc(data + _session_bytes(NO_SESSION), data_id):
+            return NO_SESSION
+        return None
 
     def _typed(
-        self, message: DbcMessage, raw: Mapping[str, Any], phys: Mapping[str, Any]
+        self, message: DbcMessage, raw: Mapping[str, Any], phys: Mapping[str, Any], session: int
     ) -> Frame | Rejected:
         if message is self.cmd:
             return ArticulatedCmd(
@@ -185,6 +239,7 @@ class CanCodec:
                 omega2=float(phys["SteerRate"]),
                 stop_reason=STOP_REASONS[raw["StopReason"]],
                 counter=int(raw["AliveCounter"]),
+                session=session,
             )
         if message is self.state:
             return ArticulatedState(
@@ -195,6 +250,8 @@ class CanCodec:
                 v_f=float(phys["FrontSpeed"]),
                 counter=int(raw["AliveCounter"]),
             )
+        if message is self.session:
+            return EcuSession(token=int(raw["SessionToken"]), counter=int(raw["AliveCounter"]))
         if message is self.gsc:
             return self._typed_gsc(raw, phys)
         if message is self.mssc:
@@ -225,6 +282,14 @@ def _finite(value: float, name: str) -> float:
     if not math.isfinite(value):
         raise CodecError(f"{name} must be finite, got {value!r}; nothing is sent")
     return float(value)
+
+
+def _session_bytes(token: int) -> bytes:
+    """The session token as it enters the CRC (after bytes 1-7, before the data ID); no session
+    adds nothing, so such a frame carries the plain profile 2 CRC."""
+    if isinstance(token, bool) or not isinstance(token, int) or not 0 <= token < 1 << 32:
+        raise CodecError(f"session token must be an integer in 0..2^32-1, got {token!r}")
+    return token.to_bytes(4, "little") if token != NO_SESSION else b""
 
 
 def _counter(counter: int) -> int:

@@ -2,7 +2,8 @@
 
 A fresh command stream goes off -> armed -> engaged, one step per frame; whenever the stream is not
 fresh the mode is off, and the next fresh stream starts again from off (an "off" frame is always
-sent before "armed"). `restart()` forces a new sequence, e.g. after the ECU reported a fault."""
+sent before "armed"). `restart()` forces a new sequence, e.g. after the ECU reported it is not
+engaged; `hold()` sends "off" until `restart()` (waiting for the operator at the ECU)."""
 
 from __future__ import annotations
 
@@ -12,9 +13,10 @@ class EngageSequencer:
         self.mode = "off"
         self._off_sent = False
         self.engaged_since: float | None = None
+        self.held = False
 
     def next_mode(self, now: float, want_engaged: bool) -> str:
-        if not want_engaged:
+        if not want_engaged or self.held:
             self.mode, self.engaged_since = "off", None
         elif self.mode == "off" and self._off_sent:
             self.mode = "armed"
@@ -24,4 +26,8 @@ class EngageSequencer:
         return self.mode
 
     def restart(self) -> None:
-        self.mode, self._off_sent, self.engaged_since = "off", False, None
+        self.mode, self._off_sent, self.engaged_since, self.held = "off", False, None, False
+
+    def hold(self) -> None:
+        self.restart()
+        self.held = True

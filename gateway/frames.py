@@ -27,6 +27,7 @@ EXIT_CODES = (
     "bad_frame",
 )
 SPEED_DIRECTIONS = ("reverse", "forward")
+NO_SESSION = 0  # the session token of a sender that knows none: its frames can only say "off"
 
 RejectKind = Literal["foreign", "bad_frame", "bad_crc", "out_of_range"]
 
@@ -41,6 +42,8 @@ class ArticulatedCmd:
     omega2: float  # steering rate, rad/s
     stop_reason: str = "none"  # STOP_REASONS; why the gateway sends "off"
     counter: int = 0  # E2E alive counter 0..15
+    # The ECU's session token folded into the CRC (see EcuSession); 0 = no session: "off" only.
+    session: int = 0
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,16 @@ class ArticulatedState:
     gamma: float  # rad
     phi: float  # rad
     v_f: float  # m/s
+    counter: int = 0
+
+
+@dataclass(frozen=True)
+class EcuSession:
+    """The tractor ECU's session token (PGN 0xFF12), random per power-up, announced with every
+    ArticulatedState; the gateway folds it into the E2E data of ArticulatedCmd, so frames recorded
+    in another session never arm or engage the ECU."""
+
+    token: int  # 1..2^32-1
     counter: int = 0
 
 
@@ -77,7 +90,7 @@ class Heartbeat:
     sequence: int  # 0..250, 251 right after start
 
 
-Frame = ArticulatedCmd | ArticulatedState | GuidanceCommand | SpeedCommand | Heartbeat
+Frame = ArticulatedCmd | ArticulatedState | EcuSession | GuidanceCommand | SpeedCommand | Heartbeat
 
 
 @dataclass(frozen=True)

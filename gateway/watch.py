@@ -22,13 +22,15 @@ class CommandWatch:
         if not alive:
             self.latest = None  # a dead controller's last command is never resumed
 
-    def accept(self, now: float, command: Command) -> str:
-        """Take a command; returns "" if accepted, else why not."""
+    def accept(self, now: float, command: Command, *, stamp: float | None = None) -> str:
+        """Take a command at the gateway's time `now`; returns "" if accepted, else why not.
+        `stamp` (lockstep: the command's own t, bounded by the caller) is when its freshness
+        starts; the "not newer" check is always made at `now`."""
         if not self.alive:
             return "controller liveliness token absent"
         if self.latest is not None and command.seq <= self.latest.seq and self.fresh(now):
             return f"seq {command.seq} is not newer than {self.latest.seq}"
-        self.latest, self._received_at = command, now
+        self.latest, self._received_at = command, now if stamp is None else stamp
         return ""
 
     def fresh(self, now: float) -> bool:

@@ -19,6 +19,7 @@ from controller.service import NmpcService
 from gateway.bridge import Gateway, GatewayConfig
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
+from gateway.core import CoreConfig
 
 log = logging.getLogger("tractor_sil.components")
 BusWrapper = Callable[[can.BusABC], can.BusABC]
@@ -92,10 +93,14 @@ class Components:
         if s.layout == "processes":
             self._spawn("gateway", self._gateway_argv())
             return
-        bus = open_bus(s.bus, [CanCodec().state.frame_id])
+        bus = open_bus(s.bus, CanCodec().ecu_ids)
         self._gateway_bus = s.wrap_gateway_bus(bus) if s.wrap_gateway_bus else bus
         config = GatewayConfig(
-            keys=s.keys, zenoh_config=mesh(s.ports, "gateway"), bus=s.bus, clock=s.mode
+            keys=s.keys,
+            zenoh_config=mesh(s.ports, "gateway"),
+            bus=s.bus,
+            clock=s.mode,
+            core=CoreConfig(auto_reengage=True),  # the SIL re-engages by itself (issue 11)
         )
         self.gateway = Gateway(config, bus=self._gateway_bus)
         self.gateway.start()
@@ -143,6 +148,7 @@ class Components:
         return [
             *self._argv("gateway"),
             *("--interface", s.bus.interface, "--channel", s.bus.channel, "--clock", s.mode),
+            "--auto-reengage",  # the SIL re-engages by itself; the field command does not
         ]
 
     def _spawn(self, name: str, argv: list[str]) -> None:

@@ -4,7 +4,9 @@ Each step k (sim time t = k·Ts): publish `plant/state` seq k; in lockstep, wait
 deadline) for the gateway's ack that the frames of command k are on the bus and let the ECU read
 them; the ECU's receiver rules give the FMU inputs; step the FMU by Ts; report ArticulatedState.
 A command that misses its deadline is lost: the ECU keeps its last one until its own timeout,
-which runs in sim time."""
+which runs in sim time. In real time the ECU runs on the wall clock (seconds since the first
+step), so a plant lagging behind the wall clock cannot understate frame ages. The ECU announces
+its session token before the first plant/state, so the gateway can engage at step 0."""
 
 from __future__ import annotations
 
@@ -93,6 +95,7 @@ class PlantNode:
         self._rng = np.random.default_rng(config.seed)
         self._history: list[np.ndarray] = []
         self._u_applied = (0.0, 0.0, 0.0)
+        self._wall0: float | None = None  # real time: the wall clock of the first step
         self.plant = FmuPlant(fmu, params=config.params, initial=config.initial)
         try:
             self._own_bus = bus is None
@@ -119,6 +122,9 @@ class PlantNode:
     def step(self, k: int) -> StepRecord:
         """One sample; raises sil.fmu_plant.FmuError if the FMU refuses (the caller stops)."""
         t = k * self.config.Ts
+        if self._wall0 is None:
+            self._wall0 = time.monotonic()
+            self.ecu.announce()  # the session token, before the gateway sees the first command
         x_true = self.plant.state()
         outputs = self.plant.outputs()
         x_pub = self._measure(x_true)
@@ -126,18 +132,25 @@ class PlantNode:
             encode(PlantState(seq=k, t=t, x=tuple(map(float, x_pub)), u_applied=self._u_applied))
         )
         acked = self._receive_command(k, t)
-        applied = self.ecu.inputs(t)
+        ecu_t = self._ecu_time(t)
+        applied = self.ecu.inputs(ecu_t)
         self.plant.set_inputs(applied.v_f, applied.omega1, applied.omega2)
         self.plant.do_step(self.config.Ts)
         self._u_applied = (applied.v_f, applied.omega1, applied.omega2)
         after = self.plant.outputs()
-        self.ecu.send_state(t, after["gamma"], after["phi"], applied.v_f)
+        self.ecu.send_state(ecu_t, after["gamma"], after["phi"], applied.v_f)
         return StepRecord(k, t, x_true, outputs, x_pub, applied, acked)
+
+    def _ecu_time(self, t: float) -> float:
+        """The ECU's clock: sim time in lockstep, wall time since the first step in real time."""
+        if self.config.mode == "realtime" and self._wall0 is not None:
+            return time.monotonic() - self._wall0
+        return t
 
     def _receive_command(self, k: int, t: float) -> bool:
         if self.config.mode == "realtime":
             self._drain_acks()  # nothing waits for them here, but they carry the link counts
-            self.ecu.receive(t)
+            self.ecu.receive(self._ecu_time(t))
             return True
         ack = self._wait_ack(k)
         if ack is None:

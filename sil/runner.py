@@ -30,6 +30,7 @@ from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
 from controller.reference import ReferencePath, scenario_reference
 from gateway.bus import BusConfig
+from gateway.ecu_rules import EcuRulesConfig
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.fmu_plant import FmuError
@@ -158,6 +159,9 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     return RunResult(metrics, out, loop.exit_reason)
 
 
+# The SIL models the ECU's operator: a fault is acknowledged 0.5 s after the ECU went off, so it
+# stays visible in ecu/status that long and motion resumes only after it (ramped up).
+SIL_ECU = EcuRulesConfig(auto_acknowledge_s=0.5)
 BYTES_PER_STEP = 30_000  # MCAP + candump + BLF + trajectory, measured ~12 kB; twice for margin
 SPARE_BYTES = 5 << 20
 
@@ -213,6 +217,7 @@ def _plant(
         initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
         noise_std=config.noise_std,
         latency_steps=config.latency_steps,
+        ecu=SIL_ECU,
     )
     node = PlantNode(node_config)
     try:

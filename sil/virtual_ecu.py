@@ -1,10 +1,13 @@
 """The virtual tractor ECU on a python-can bus: ArticulatedCmd in, FMU inputs out, ArticulatedState
-back. It applies the receiver rules of gateway.ecu_rules with the time the caller passes (sim time
+and EcuSession (its session token) back. It applies the receiver rules of gateway.ecu_rules with the time the caller passes (sim time
 in lockstep, wall time in real time), and knows nothing of the FMU: the runner passes the
-measurements in and applies the returned inputs."""
+measurements in and applies the returned inputs. Only ArticulatedCmd frames (valid or corrupt)
+reach the rules: any other frame, even a corrupt one of the DBC, is ignored. A failing bus
+receive is a lost bus: the rules fault with can_timeout, and the caller's loop goes on."""
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass
 
@@ -12,7 +15,9 @@ import can
 
 from gateway.codec import CanCodec
 from gateway.ecu_rules import EcuOutput, EcuRules, EcuRulesConfig
-from gateway.frames import ArticulatedCmd, ArticulatedState, Rejected
+from gateway.frames import ArticulatedCmd, ArticulatedState, EcuSession, Rejected
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -22,6 +27,7 @@ class EcuLinkCounts:
     frames_applied: int = 0
     state_frames_sent: int = 0
     send_errors: int = 0
+    receive_errors: int = 0
 
 
 class VirtualEcu:
@@ -38,6 +44,7 @@ class VirtualEcu:
         self.last_command: ArticulatedCmd | None = None
         self.last_reject: Rejected | None = None
         self._counter = 0
+        self._session_counter = 0
 
     @property
     def receive_ids(self) -> tuple[int, ...]:
@@ -52,13 +59,27 @@ class VirtualEcu:
         handled = 0
         while True:
             wait = max(0.0, deadline - time.monotonic()) if until_counter is not None else 0.0
-            msg = self.bus.recv(timeout=wait)
+            try:
+                msg = self.bus.recv(timeout=wait)
+            except can.CanError as exc:
+                self._bus_lost(now, exc)
+                return handled
             if msg is None:
                 return handled
             frame = self._on_message(now, msg)
             handled += frame is not None
             if until_counter is not None and frame is not None and frame.counter == until_counter:
                 until_counter = None  # found: drain what else is already queued, then return
+
+    def acknowledge(self, now: float) -> bool:
+        """The operator acknowledges a fault at the ECU (see EcuRules.acknowledge)."""
+        return self.rules.acknowledge(now)
+
+    def announce(self) -> None:
+        """EcuSession: the session token the gateway must fold into ArticulatedCmd."""
+        frame = EcuSession(self.rules.session_token, counter=self._session_counter)
+        self._session_counter = (self._session_counter + 1) % 16
+        self._send(self.codec.encode(frame).message)
 
     def inputs(self, now: float) -> EcuOutput:
         """The FMU inputs (v_f, omega1, omega2) to apply from `now`, and the ECU's state."""
@@ -75,11 +96,23 @@ class VirtualEcu:
             counter=self._counter,
         )
         self._counter = (self._counter + 1) % 16
-        try:
-            self.bus.send(self.codec.encode(frame).message, timeout=0.01)
+        if self._send(self.codec.encode(frame).message):
             self.counts.state_frames_sent += 1
+        self.announce()
+
+    def _send(self, msg: can.Message) -> bool:
+        try:
+            self.bus.send(msg, timeout=0.01)
+            return True
         except can.CanError:
             self.counts.send_errors += 1
+            return False
+
+    def _bus_lost(self, now: float, exc: can.CanError) -> None:
+        if self.counts.receive_errors == 0:
+            log.error("virtual ECU: CAN receive failed, the bus is lost: %s", exc)
+        self.counts.receive_errors += 1
+        self.rules.bus_lost(now)
 
     def step(self, now: float, gamma: float, phi: float, v_f: float) -> EcuOutput:
         """One real-time cycle: read what is there, report, return the inputs."""
@@ -88,11 +121,13 @@ class VirtualEcu:
         return self.inputs(now)
 
     def _on_message(self, now: float, msg: can.Message) -> ArticulatedCmd | None:
-        frame = self.codec.decode(msg)
+        if msg.arbitration_id != self.codec.cmd.frame_id or not msg.is_extended_id:
+            return None  # only the command frame's own errors may fault the ECU
+        frame = self.codec.decode(msg, self.rules.session_token)
         if isinstance(frame, Rejected) and frame.kind == "foreign":
-            return None
+            return None  # error and remote frames with the command's ID
         if not isinstance(frame, ArticulatedCmd | Rejected):
-            return None  # another frame of the DBC (the filter normally keeps these out)
+            return None
         self.counts.frames_received += 1
         before_rejected, before_applied = self.rules.counts.rejected, self.rules.counts.applied
         self.rules.on_frame(now, frame)

@@ -38,6 +38,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="send off once no command came for this long (default %(default)s s, at most "
         f"{MAX_COMMAND_TIMEOUT_S:g} s)",
     )
+    parser.add_argument(
+        "--auto-reengage",
+        action="store_true",
+        help="SIL only: restart the engage handshake as soon as the ECU reports not engaged "
+        "(default: hold off until the ECU reports off / none, i.e. its operator acknowledged)",
+    )
     parser.add_argument("-v", "--verbose", action="store_true")
     add_zenoh_arguments(parser, default_listen=DEFAULT_PORT)
     parser.set_defaults(func=run)
@@ -52,7 +58,9 @@ def run(args: argparse.Namespace) -> int:
             allow_remote=args.allow_remote,
             bus=BusConfig(args.interface, args.channel, args.bitrate),
             clock=args.clock,
-            core=CoreConfig(command_timeout_s=args.command_timeout),
+            core=CoreConfig(
+                command_timeout_s=args.command_timeout, auto_reengage=args.auto_reengage
+            ),
         )
         gateway = Gateway(config)
         gateway.start()

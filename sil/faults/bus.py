@@ -150,9 +150,9 @@ def flip_bits(msg: can.Message, bits: list[int]) -> can.Message:
     return _with_data(msg, bytes(data))
 
 
-def with_counter(msg: can.Message, counter: int, codec: CanCodec) -> can.Message:
-    """The same command re-encoded (valid CRC) with another alive counter."""
-    frame = codec.decode(msg)
+def with_counter(msg: can.Message, counter: int, codec: CanCodec, session: int = 0) -> can.Message:
+    """The same command re-encoded (valid CRC, in the ECU's `session`) with another counter."""
+    frame = codec.decode(msg, session)
     return codec.encode(_replace_counter(frame, counter)).message
 
 

@@ -18,7 +18,8 @@ FIRST_TURN_STEPS = 340
 
 
 class LinkHooks(Hooks):
-    """Wraps the gateway's bus with a FaultyBus and taps the ECU."""
+    """Wraps the gateway's bus with a FaultyBus and taps the ECU (and tells a Corrupter the
+    ECU's session token, as a faulty sender in the same session would know it)."""
 
     def __init__(self, **faults: object) -> None:
         super().__init__()
@@ -33,6 +34,9 @@ class LinkHooks(Hooks):
     def on_start(self, context: RunContext) -> None:
         super().on_start(context)
         self.tap = EcuTap(context.plant.ecu, self.faulty)
+        mutate = self.faults.get("mutate")
+        if isinstance(mutate, Corrupter):
+            mutate.session = context.plant.ecu.rules.session_token
 
 
 # -- dropped frames ---------------------------------------------------------------------------
@@ -87,6 +91,7 @@ class Corrupter:
         self.rng = random.Random(seed)
         self.history: list[can.Message] = []
         self.kinds: dict[bytes, str] = {}  # injected frame data -> kind
+        self.session = 0  # the ECU's session token: a faulty sender that knows it
 
     def __call__(self, index: int, msg: can.Message) -> list[tuple[can.Message, bool]]:
         self.history.append(msg)
@@ -103,8 +108,9 @@ class Corrupter:
             bad = msg
             out = [(msg, False), (bad, True)]
         else:
-            frame = self.codec.decode(msg)
-            bad = with_counter(msg, (frame.counter + 5) % 16, self.codec)  # type: ignore[union-attr]
+            frame = self.codec.decode(msg, self.session)
+            counter = (frame.counter + 5) % 16  # type: ignore[union-attr]
+            bad = with_counter(msg, counter, self.codec, self.session)
             out = [(bad, True)]
         self.kinds[bytes(bad.data)] = kind
         return out
@@ -154,10 +160,13 @@ def _exit_codes_after(hooks: LinkHooks, events: list) -> set[str]:
     return codes
 
 
+REENGAGE_WITHIN_S = 1.5  # the SIL operator acknowledges after 0.5 s, then the handshake runs
+
+
 def _reengaged(hooks: LinkHooks, events: list) -> bool:
-    """After every injected frame the loop was engaged again within 1 s of sim time."""
+    """After every injected frame the loop was engaged again within REENGAGE_WITHIN_S."""
     for event in events:
-        later = [r for r in hooks.records if event.now < r.t <= event.now + 1.0]
+        later = [r for r in hooks.records if event.now < r.t <= event.now + REENGAGE_WITHIN_S]
         if not any(r.applied.engaged for r in later):
             return False
     return True

@@ -12,7 +12,7 @@ import can
 
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
-from gateway.frames import ArticulatedCmd
+from gateway.frames import ArticulatedCmd, EcuSession
 from sil.faults.bus import CMD_ID, FaultyBus, SentCmd
 from sil.virtual_ecu import VirtualEcu
 
@@ -109,12 +109,14 @@ class CanMonitor:
                 self.frames.append(Seen(time.monotonic(), msg))
 
     def commands(self, since: float = 0.0) -> list[tuple[float, ArticulatedCmd]]:
-        out = []
+        """The ArticulatedCmd frames seen, each checked in the ECU session last announced."""
+        out, session = [], 0
         for seen in list(self.frames):
-            if seen.wall >= since and seen.msg.arbitration_id == CMD_ID:
-                frame = self.codec.decode(seen.msg)
-                if isinstance(frame, ArticulatedCmd):
-                    out.append((seen.wall, frame))
+            frame = self.codec.decode(seen.msg, session)
+            if isinstance(frame, EcuSession):
+                session = frame.token
+            elif seen.wall >= since and isinstance(frame, ArticulatedCmd):
+                out.append((seen.wall, frame))
         return out
 
     def close(self) -> None:

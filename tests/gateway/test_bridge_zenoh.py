@@ -67,7 +67,10 @@ def _loop(clock: ClockMode, port: int) -> Iterator[Loop]:
     plant = zenoh.open(zenoh.Config.from_json5(loopback(None, [port])))
     try:
         assert _wait_for(lambda: _gateway_visible(controller) and _gateway_visible(plant))
-        yield Loop(gateway, controller, plant, VirtualEcu(ecu_bus), ecu_bus)
+        ecu = VirtualEcu(ecu_bus)
+        ecu.announce()  # the ECU's session token: without it the gateway sends only "off"
+        assert _wait_for(lambda: gateway.core.session == ecu.rules.session_token)
+        yield Loop(gateway, controller, plant, ecu, ecu_bus)
     finally:
         gateway.stop()
         controller.close()
@@ -168,7 +171,8 @@ def test_lockstep_commands_become_frames_the_ecu_applies_then_liveliness_loss_st
     assert loop.ecu.inputs(1.0).exit_code == "remote_command_timeout"
     stats = loop.gateway.stats()
     assert stats["commands_received"] == 10 and stats["commands_rejected"] == 0
-    assert stats["frames_received"] == 10  # the ECU's ArticulatedState frames
+    assert stats["frames_received"] == 21  # the ECU's announcement, 10 x ArticulatedState + session
+    assert stats["state_rejected"] == 0
 
 
 def test_realtime_silence_gives_off_frames_after_the_timeout(realtime: Loop) -> None:
@@ -186,6 +190,7 @@ def test_realtime_silence_gives_off_frames_after_the_timeout(realtime: Loop) -> 
         cmd_pub.put(encode(Command(seq=k, t=k * TS, u=(1.2, 0.05, 0.0))))
         last_publish = time.monotonic()
         loop.ecu.receive(now(), timeout=TS, until_counter=-1)
+        loop.ecu.send_state(now(), 0.0, 0.0, 0.0)  # the gateway times out a silent ECU
     assert loop.ecu.rules.counts.applied > 0, (loop.gateway.stats(), loop.gateway.core.last_error)
     assert loop.ecu.inputs(now()).engaged
     first_off = _read_until_off(loop.ecu, now)

@@ -5,19 +5,12 @@ from __future__ import annotations
 import math
 
 import pytest
+from link_frames import CODEC, EcuFrames, commands_in, session_core
 
 from contract import Command
-from gateway.codec import CanCodec
-from gateway.core import CoreConfig, Emission, GatewayCore
-from gateway.frames import ArticulatedCmd, ArticulatedState
+from gateway.core import CoreConfig
 
-CODEC = CanCodec()
 CYCLE = 0.05
-
-
-def commands_in(emission: Emission) -> list[ArticulatedCmd]:
-    frames = [CODEC.decode(m) for m in emission.messages]
-    return [f for f in frames if isinstance(f, ArticulatedCmd)]
 
 
 def cmd(seq: int, t: float, u: tuple[float, float, float] = (1.0, 0.1, -0.1)) -> Command:
@@ -25,7 +18,7 @@ def cmd(seq: int, t: float, u: tuple[float, float, float] = (1.0, 0.1, -0.1)) ->
 
 
 def test_lockstep_first_command_goes_out_at_once_with_the_whole_handshake() -> None:
-    core = GatewayCore()
+    core = session_core()
     core.set_alive(0.0, True)
     emission = core.on_command(0.0, cmd(0, 0.0), lockstep=True)
     frames = commands_in(emission)
@@ -40,7 +33,7 @@ def test_lockstep_first_command_goes_out_at_once_with_the_whole_handshake() -> N
 
 
 def test_realtime_cycles_walk_the_sequence_and_repeat_the_latest_command() -> None:
-    core = GatewayCore()
+    core = session_core()
     assert [f.mode for f in commands_in(core.cycle(0.0))] == ["off"]  # no controller yet
     core.set_alive(0.01, True)
     core.on_command(0.02, cmd(0, 0.0), lockstep=False)
@@ -52,7 +45,7 @@ def test_realtime_cycles_walk_the_sequence_and_repeat_the_latest_command() -> No
 def test_no_command_for_200_ms_gives_off_frames_within_200_ms_plus_one_cycle(
     lockstep: bool,
 ) -> None:
-    core = GatewayCore()
+    core = session_core()
     core.set_alive(0.0, True)
     step = 0.1 if lockstep else CYCLE
     t, last_command = 0.0, 0.0
@@ -78,7 +71,7 @@ def test_no_command_for_200_ms_gives_off_frames_within_200_ms_plus_one_cycle(
 
 
 def test_liveliness_loss_sends_off_at_once_and_reengages_only_through_a_fresh_sequence() -> None:
-    core = GatewayCore()
+    core = session_core()
     core.set_alive(0.0, True)
     for k in range(3):
         core.on_command(0.1 * k, cmd(k, 0.1 * k), lockstep=True)
@@ -93,7 +86,7 @@ def test_liveliness_loss_sends_off_at_once_and_reengages_only_through_a_fresh_se
 
 
 def test_commands_without_the_liveliness_token_never_reach_can() -> None:
-    core = GatewayCore()
+    core = session_core()
     for k in range(5):
         assert core.on_command(0.1 * k, cmd(k, 0.1 * k), lockstep=True).messages == ()
         assert all(f.mode == "off" for f in commands_in(core.on_tick(0.1 * k)))
@@ -101,7 +94,7 @@ def test_commands_without_the_liveliness_token_never_reach_can() -> None:
 
 
 def test_stale_repeated_and_non_finite_commands_are_refused() -> None:
-    core = GatewayCore()
+    core = session_core()
     core.set_alive(0.0, True)
     core.on_command(0.0, cmd(0, 0.0), lockstep=True)
     assert core.on_command(0.0, cmd(0, 0.0), lockstep=True).messages == ()  # replayed seq
@@ -112,7 +105,7 @@ def test_stale_repeated_and_non_finite_commands_are_refused() -> None:
 
 
 def test_clamped_commands_are_counted_once_and_flagged() -> None:
-    core = GatewayCore()
+    core = session_core()
     core.set_alive(0.0, True)
     emission = core.on_command(0.0, cmd(0, 0.0, (9.0, 0.0, 0.0)), lockstep=True)
     assert emission.clamped == ("FrontSpeed",) and core.counts.clamped == 1
@@ -120,25 +113,26 @@ def test_clamped_commands_are_counted_once_and_flagged() -> None:
 
 
 def test_an_ecu_fault_report_restarts_the_handshake_after_the_holdoff() -> None:
-    core = GatewayCore(CoreConfig(reengage_holdoff_s=0.25))
+    ecu = EcuFrames()
+    core = session_core(CoreConfig(reengage_holdoff_s=0.25, auto_reengage=True), ecu)
     core.set_alive(0.0, True)
     core.on_command(0.0, cmd(0, 0.0), lockstep=True)
-    fault = CODEC.encode(ArticulatedState("fault", "bad_crc", 0.0, 0.0, 1.0)).message
-    core.on_frame(0.1, fault)  # in flight from before the engage: ignored
+    ecu.report(core, 0.1, "fault", "bad_crc")  # in flight from before the engage: ignored
     assert core.counts.reengages == 0
-    status = core.on_frame(0.3, fault)
+    status = ecu.report(core, 0.3, "fault", "bad_crc")
     assert status is not None and status.state == "fault" and status.exit_code == "bad_crc"
     frames = commands_in(core.on_command(0.4, cmd(4, 0.4), lockstep=True))
     assert [f.mode for f in frames] == ["off", "armed", "engaged"]
 
 
 def test_gsc_curvature_follows_the_command_and_the_measured_angles() -> None:
-    core = GatewayCore()
+    core = session_core()
     core.set_alive(0.0, True)
     emission = core.on_command(0.0, cmd(0, 0.0, (1.0, 0.0, 0.1)), lockstep=True)
     gsc = [CODEC.decode(m) for m in emission.messages if m.arbitration_id == CODEC.gsc.frame_id]
     # gamma = phi = 0: theta_r_dot = 0, so kappa = (omega1 + omega2) / v_f = 0.1 1/m
-    assert gsc[0].curvature == pytest.approx(0.1, abs=2.5e-4) and gsc[0].intended_to_steer
+    assert gsc[0].curvature == pytest.approx(0.1, abs=2.5e-4)
+    assert not gsc[0].intended_to_steer  # until the ECU confirms it is engaged
 
 
 @pytest.mark.parametrize(
@@ -150,6 +144,8 @@ def test_gsc_curvature_follows_the_command_and_the_measured_angles() -> None:
         {"command_timeout_s": 2.5},  # beyond MAX_COMMAND_TIMEOUT_S
         {"cmd_cycle_s": 0.01},  # the DBC allows 20-100 ms
         {"cmd_cycle_s": 0.2},
+        {"cmd_cycle_s": 0.1},  # one lost frame would make a gap of exactly the ECU's 200 ms
+        {"ecu_timeout_s": 0.0},
         {"iso_cycle_s": math.inf},
         {"speed_limit": 0.0},
         {"reengage_holdoff_s": -1.0},
@@ -163,7 +159,7 @@ def test_core_config_rejects_values_out_of_range(option: dict) -> None:
 
 
 def test_a_longer_command_timeout_keeps_the_stream_fresh_that_long() -> None:
-    core = GatewayCore(CoreConfig(command_timeout_s=1.0))
+    core = session_core(CoreConfig(command_timeout_s=1.0))
     core.set_alive(0.0, True)
     core.on_command(0.0, cmd(0, 0.0), lockstep=True)
     assert commands_in(core.on_tick(0.9)) == []  # fresh at 0.9 s: nothing due in lockstep

@@ -22,7 +22,8 @@ from gateway.frames import (
 CODEC = CanCodec()
 EXPECTED = {
     "ArticulatedCmd": (0x0CFF101C, 50),
-    "ArticulatedState": (0x0CFF11F0, 50),
+    "ArticulatedState": (0x0CFF11F0, 100),
+    "EcuSession": (0x0CFF12F0, 100),
     "GuidanceSystemCommand": (0x0CAD131C, 100),
     "MachineSelectedSpeedCommand": (0x0CFD431C, 100),
     "Heartbeat": (0x0CF0E41C, 100),
@@ -50,7 +51,8 @@ def test_dbc_loads_strictly_with_j1939_29_bit_ids_and_cycle_times() -> None:
         assert message.is_extended_frame and message.length == 8
         assert message.protocol == "j1939"
         assert all(s.byte_order == "little_endian" for s in message.signals)
-    assert CODEC.data_id(CODEC.cmd) != CODEC.data_id(CODEC.state)
+    ids = {CODEC.data_id(m) for m in (CODEC.cmd, CODEC.state, CODEC.session)}
+    assert len(ids) == 3
 
 
 @pytest.mark.parametrize("frame", FRAMES, ids=lambda f: type(f).__name__)

@@ -19,7 +19,8 @@ class Stream:
     def send(
         self, mode: str, u: tuple[float, float, float] = (0.0, 0.0, 0.0), **kw: object
     ) -> None:
-        frame = ArticulatedCmd(mode, *u, counter=self.counter % 16, **kw)  # type: ignore[arg-type]
+        session = self.rules.session_token
+        frame = ArticulatedCmd(mode, *u, counter=self.counter % 16, session=session, **kw)  # type: ignore[arg-type]
         self.rules.on_frame(self.t, frame)
         self.counter += 1
         self.t += TS
@@ -92,6 +93,9 @@ def test_faults_disengage_and_need_off_before_reengaging(fault: object, exit_cod
         s.send("engaged", (1.5, 0.1, -0.1))  # the gateway did not notice: still nothing applied
     s.send("armed")
     assert rules.state == "fault" and rules.counts.applied == applied
+    s.engage()  # off leaves fault, but the fault is not acknowledged: no engage, code kept
+    assert rules.state == "off" and rules.exit_code == exit_code
+    assert rules.acknowledge(s.t)  # the operator at the ECU
     s.engage()
     assert rules.state == "engaged" and rules.exit_code == "none"
 
