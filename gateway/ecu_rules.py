@@ -104,6 +104,7 @@ class EcuRules:
     def on_frame(self, now: float, frame: ArticulatedCmd | Rejected) -> None:
         """One received ArticulatedCmd frame (decoded, or the codec's rejection of it)."""
         self._check_timeout(now)
+        self._auto_acknowledge(now)
         if isinstance(frame, Rejected):
             if frame.kind != "foreign":
                 self._reject(_FAULT_EXIT[frame.kind], now)

@@ -39,6 +39,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         f"{MAX_COMMAND_TIMEOUT_S:g} s)",
     )
     parser.add_argument(
+        "--ecu-timeout",
+        type=float,
+        metavar="S",
+        help="the ECU counts as lost (its session forgotten, off sent) after no valid "
+        "ArticulatedState/EcuSession for this long (default: the DBC's TimeoutMs, 0.3 s)",
+    )
+    parser.add_argument(
         "--auto-reengage",
         action="store_true",
         help="SIL only: restart the engage handshake as soon as the ECU reports not engaged "
@@ -59,7 +66,9 @@ def run(args: argparse.Namespace) -> int:
             bus=BusConfig(args.interface, args.channel, args.bitrate),
             clock=args.clock,
             core=CoreConfig(
-                command_timeout_s=args.command_timeout, auto_reengage=args.auto_reengage
+                command_timeout_s=args.command_timeout,
+                auto_reengage=args.auto_reengage,
+                ecu_timeout_s=args.ecu_timeout,
             ),
         )
         gateway = Gateway(config)

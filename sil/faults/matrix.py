@@ -24,6 +24,7 @@ ROWS: dict[str, RowMaker] = {
     "can-drop-20": lambda out: rows_link.can_drop(out, 0.20),
     "can-corrupt": rows_link.corrupted_frames,
     "can-delay": rows_link.can_delay,
+    "can-bus-lost": rows_link.ecu_bus_lost,
     "nmpc-failure": rows_inputs.nmpc_failure,
     "zenoh-garbage": rows_inputs.zenoh_garbage,
     "gateway-restarted": rows_components.gateway_restarted,

@@ -172,6 +172,48 @@ def _reengaged(hooks: LinkHooks, events: list) -> bool:
     return True
 
 
+# -- the ECU's bus fails under it --------------------------------------------------------------
+class BusLossHooks(Hooks):
+    """Closes the virtual ECU's bus at step `at`: every later receive raises CanOperationError,
+    as a lost tcphub connection does."""
+
+    def __init__(self, at: int) -> None:
+        super().__init__()
+        self.at = at
+
+    def step(self, k: int, context: RunContext, record: object) -> bool:
+        if k == self.at:
+            context.plant.ecu_bus.shutdown()
+        return True
+
+
+def ecu_bus_lost(out: Path, at: int = 20, steps: int = 80) -> Row:
+    row = Row(
+        "the ECU's CAN bus fails (receive raises)",
+        "ECU faults can_timeout at once; the run ends in can_timeout with its outputs written",
+    )
+    hooks = BusLossHooks(at)
+    result = run(out, hooks, steps=steps, deadline_s=0.3)
+    after = [r for r in hooks.records if r.seq > at]
+    ecu = hooks.context.plant.ecu if hooks.context else None
+    row.observed = {
+        "engaged_before": bool(hooks.records[at].applied.engaged),
+        "first_state_after": after[0].applied.state if after else None,
+        "first_exit_after": after[0].applied.exit_code if after else None,
+        "receive_errors": ecu.counts.receive_errors if ecu else 0,
+        "steps": len(hooks.records),
+        "exit": result.exit_reason,
+        "metrics_written": (result.out / "metrics.json").is_file(),
+    }
+    row.passed = (
+        row.observed["engaged_before"]
+        and row.observed["first_exit_after"] == "can_timeout"
+        and result.exit_reason == "can_timeout"
+        and row.observed["metrics_written"]
+    )
+    return row
+
+
 # -- delay and jitter -------------------------------------------------------------------------
 DELAY_S = (0.02, 0.08)
 ECU_READ_S = 0.1  # the ECU reads the bus once per plant step

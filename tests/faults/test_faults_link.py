@@ -28,6 +28,12 @@ def test_corrupted_replayed_repeated_and_jumping_frames_are_never_applied(tmp_pa
         assert row.observed["applied"] == 0 and row.passed, (row.fault, row.observed)
 
 
+def test_a_failing_ecu_bus_ends_the_run_in_can_timeout_with_outputs(tmp_path: Path) -> None:
+    row = rows_link.ecu_bus_lost(tmp_path, at=20, steps=80)
+    assert row.observed["receive_errors"] > 0, row.observed
+    assert row.passed, row.observed
+
+
 @pytest.mark.slow
 def test_delay_and_jitter_never_apply_a_stale_command(tmp_path: Path) -> None:
     row = rows_link.can_delay(tmp_path, steps=80)

@@ -26,7 +26,8 @@ from gateway.ecu_rules import EcuRulesConfig
 CHANNEL = os.environ.get("VCAN_CHANNEL", "vcan0")
 # The VM emulates its CPU (no KVM, ~20x slower Python, one vCPU shared by the gateway process, the
 # test's ECU loop and both Zenoh runtimes): either side can stall for 0.2-0.35 s. Both receiver
-# timeouts, the ECU's (can_timeout) and the gateway's (--command-timeout), are therefore 1.0 s
+# timeouts, the ECU's (can_timeout) and the gateway's (--command-timeout, and --ecu-timeout for
+# the ECU's own frames), are therefore 1.0 s
 # here instead of 0.2 s, so that a stall of the emulator is not read as a fault; the 0.2 s rules
 # themselves are tested on the host (tests/gateway, tests/faults), where timing is real.
 VM_TIMEOUT_S = 1.0
@@ -84,14 +85,14 @@ def wait_for(condition: Callable[[], bool], timeout: float, what: str) -> None:
 # ---- the gateway as its own process ---------------------------------------------------------
 class GatewayProcess:
     """`tractor-sil gateway --interface socketcan --channel vcan0 --clock realtime
-    --command-timeout VM_TIMEOUT_S`."""
+    --command-timeout VM_TIMEOUT_S --ecu-timeout VM_TIMEOUT_S`."""
 
     def __init__(self, listen_port: int, log_path: Path, clock: str = "realtime") -> None:
         self.listen_port = listen_port
         self.log_path = log_path
         command = [sys.executable, "-m", "sil.cli", "gateway", "--interface", "socketcan"]
         command += ["--channel", CHANNEL, "--clock", clock, "--listen", str(listen_port)]
-        command += ["--command-timeout", str(VM_TIMEOUT_S)]
+        command += ["--command-timeout", str(VM_TIMEOUT_S), "--ecu-timeout", str(VM_TIMEOUT_S)]
         self._log = log_path.open("w")
         self.proc = subprocess.Popen(command, cwd=REPO, stdout=self._log, stderr=self._log)
 

@@ -1,12 +1,13 @@
 """The gateway process on vcan0: every frame it owns, as candump sees it, against the DBC.
 
-One capture (module fixture): ~0.5 s before any command, 30 recorded commands at 50 ms, 0.5 s of
-stale stream, then SIGTERM; the tests each check one property of that capture."""
+One capture (module fixture), with a virtual ECU on vcan0 answering (ArticulatedState and its
+session token in EcuSession, which the gateway needs before it engages): ~0.5 s before any
+command, 30 recorded commands at 50 ms, the stale stream, then SIGTERM; the tests each check one
+property of that capture."""
 
 from __future__ import annotations
 
 import itertools
-import time
 from collections.abc import Iterator
 
 import can
@@ -14,9 +15,12 @@ import cantools
 import pytest
 from cantools.autosar.end_to_end import compute_profile2_crc
 from socketcan_support import (
+    CHANNEL,
+    VM_ECU_RULES,
     VM_TIMEOUT_S,
     Candump,
     Controller,
+    EcuRun,
     GatewayProcess,
     free_port,
     intervals,
@@ -25,13 +29,16 @@ from socketcan_support import (
     require_vcan,
 )
 
-from gateway.codec import DEFAULT_DBC
+from gateway.bus import BusConfig, open_bus
+from gateway.codec import DEFAULT_DBC, CanCodec
+from sil.virtual_ecu import VirtualEcu
 
 pytestmark = pytest.mark.socketcan
 DB = cantools.database.load_file(str(DEFAULT_DBC))
 OWNED = ("ArticulatedCmd", "GuidanceSystemCommand", "MachineSelectedSpeedCommand", "Heartbeat")
 COMMANDS = recorded_commands(30)
 CMD = DB.get_message_by_name("ArticulatedCmd")
+ECU_IDS = CanCodec().ecu_ids
 
 
 @pytest.fixture(scope="module")
@@ -42,19 +49,23 @@ def capture(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, list
     port = free_port()
     gateway = GatewayProcess(port, folder / "gateway.out")
     controller = Controller(port)
+    ecu_bus = open_bus(BusConfig("socketcan", CHANNEL), (CMD.frame_id,))
+    loop = EcuRun(VirtualEcu(ecu_bus, VM_ECU_RULES))
     try:
         controller.wait_for_gateway(gateway)
-        time.sleep(0.5)  # off frames before any command
+        loop.run(0.5)  # off frames before any command
         controller.start(COMMANDS)
-        time.sleep(0.05 * len(COMMANDS) + 0.5)
+        loop.run(0.05 * len(COMMANDS) + 0.5)
         controller.stop_commands()
-        time.sleep(VM_TIMEOUT_S + 1.0)  # stale stream: off frames with StopReason command_timeout
+        loop.run(VM_TIMEOUT_S + 1.0)  # stale stream: off frames with StopReason command_timeout
     finally:
         controller.close()
+        ecu_bus.shutdown()
         assert gateway.stop() == 0, gateway.log()
     frames = dump.stop()
     by_name = {n: [m for m in frames if m.arbitration_id == _id(n)] for n in OWNED}
-    by_name["all"] = frames
+    by_name["all"] = [m for m in frames if m.arbitration_id not in ECU_IDS]
+    by_name["session"] = [m for m in frames if m.arbitration_id == _id("EcuSession")]
     yield by_name
 
 
@@ -89,8 +100,20 @@ def test_cycle_time_as_the_dbc_says(capture, name):
 
 def test_articulated_cmd_e2e_crc_and_alive_counter(capture):
     data_id = CMD.dbc.attributes["E2E_DataID"].value
+    tokens = {
+        DB.decode_message(m.arbitration_id, m.data)["SessionToken"] for m in capture["session"]
+    }
+    assert len(tokens) == 1  # one ECU, one power-up
+    token = tokens.pop().to_bytes(4, "little")
+    modes = []
     for m in capture["ArticulatedCmd"]:  # the CRC computed here with cantools, not gateway.e2e
-        assert m.data[0] == compute_profile2_crc(bytes(m.data), data_id), m
+        data = bytes(m.data)
+        plain = m.data[0] == compute_profile2_crc(data, data_id)
+        assert plain or m.data[0] == compute_profile2_crc(data + token, data_id), m
+        modes.append((CMD.decode(data, decode_choices=False)["Mode"], plain))
+    # without the session token only "off"; every armed/engaged frame carries it
+    assert all(mode == 0 for mode, plain in modes if plain)
+    assert any(mode == 2 for mode, plain in modes if not plain)
     counters = [s["AliveCounter"] for s in _cmd_signals(capture)]
     assert all((b - a) % 16 == 1 for a, b in itertools.pairwise(counters)), counters
 

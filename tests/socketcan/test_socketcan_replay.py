@@ -1,7 +1,8 @@
 """A candump log as a regression test: record a gateway run (the gateway core fed directly with a
 recorded command sequence, one corrupted frame injected), replay the log onto vcan0 with
 can-utils' canplayer and with `python -m can.player`, and the ECU reacts frame by frame as in
-the original run."""
+the original run. Replay is a regression tool against a recorded ECU: the replaying ECU runs with
+the recorded session token (a freshly started ECU would never engage on the log)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import shutil
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import can
@@ -18,12 +20,15 @@ from socketcan_support import CHANNEL, VM_ECU_RULES, Candump, recorded_commands
 from contract import Command
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
-from gateway.core import GatewayCore
+from gateway.core import CoreConfig, GatewayCore
 from gateway.ecu_rules import EcuRules
+from gateway.frames import EcuSession
 
 pytestmark = pytest.mark.socketcan
 CODEC = CanCodec()
 COMMANDS = recorded_commands(24)
+SESSION = 0x0D15EA5E  # the recorded ECU's session token
+RECORDED_ECU = replace(VM_ECU_RULES, session_token=SESSION)
 # counter, mode, state, exit, v_f, omega1, omega2, receive time from the first frame
 Reaction = tuple[int, str, str, str, float, float, float, float]
 
@@ -31,7 +36,7 @@ Reaction = tuple[int, str, str, str, float, float, float, float]
 def _react(bus: can.BusABC, frames: int, timeout: float) -> list[Reaction]:
     """The ECU's receiver rules on each ArticulatedCmd frame, at its kernel receive time (with the
     VM's receiver timeout: a stall of the emulated player is not a fault of the log)."""
-    rules, out, t0 = EcuRules(VM_ECU_RULES), [], None
+    rules, out, t0 = EcuRules(RECORDED_ECU), [], None
     deadline = time.monotonic() + timeout
     while len(out) < frames and time.monotonic() < deadline:
         msg = bus.recv(timeout=0.5)
@@ -39,8 +44,8 @@ def _react(bus: can.BusABC, frames: int, timeout: float) -> list[Reaction]:
             continue
         t0 = msg.timestamp if t0 is None else t0
         t = msg.timestamp - t0
-        frame = CODEC.decode(msg)
-        rules.on_frame(t, frame)
+        frame = CODEC.decode(msg, SESSION)
+        rules.on_frame(t, frame)  # type: ignore[arg-type]
         o = rules.update(t)
         mode = getattr(frame, "mode", "rejected")
         out.append((msg.data[1] & 15, mode, o.state, o.exit_code, o.v_f, o.omega1, o.omega2, t))
@@ -59,7 +64,8 @@ def original(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[React
 
     require_vcan()
     log = tmp_path_factory.mktemp("replay") / "original.log"
-    core = GatewayCore()
+    core = GatewayCore(CoreConfig(ecu_timeout_s=5.0))  # the ECU below only listens
+    core.on_frame(0.0, CODEC.encode(EcuSession(SESSION)).message)  # what the ECU announced
     tx = open_bus(BusConfig("socketcan", CHANNEL), ())
     ecu_bus = open_bus(BusConfig("socketcan", CHANNEL), (CODEC.cmd.frame_id,))
     dump = Candump(log)
