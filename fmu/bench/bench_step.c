@@ -27,7 +27,7 @@ int main(int argc, char **argv) {
         m.r[VR_V_F] = 1.5;
         m.r[VR_OMEGA1] = (k / 50) % 2 ? 0.1 : -0.1;
         m.r[VR_OMEGA2] = (k / 70) % 2 ? 0.05 : -0.05;
-        if (!model_do_step(&m, h)) return 1;
+        if (model_do_step(&m, h, NULL) != STEP_DONE) return 1;
     }
     const double elapsed = now() - t0;
     const double substeps = (double)steps * (long)(h / h_max + 0.999999);

@@ -13,9 +13,23 @@
     if (!c) return fmi2Error;                                                \
     if (!instance_allowed(INST, function, modes)) return fmi2Error
 
+/* FMI 2 loggers treat the message as a printf format in which #<type><vr># names a variable:
+ * a literal '%' is written "%%" and a literal '#' "##" (FMI 2.0.4, section 2.1.5). */
+static void escape_fmi2(const char *msg, char *out, size_t size) {
+    size_t n = 0;
+    for (const char *c = msg; *c && n + 2 < size; c++) {
+        if (*c == '%' || *c == '#') out[n++] = *c;
+        out[n++] = *c;
+    }
+    out[n] = '\0';
+}
+
 static void log_fmi2(Instance *inst, Status status, const char *category, const char *msg) {
     const fmi2CallbackFunctions *cb = (const fmi2CallbackFunctions *)inst->callbacks;
-    if (cb && cb->logger) cb->logger(inst->env, inst->name, (fmi2Status)status, category, msg);
+    char escaped[1024];
+    escape_fmi2(msg, escaped, sizeof(escaped));
+    if (cb && cb->logger)
+        cb->logger(inst->env, inst->name, (fmi2Status)status, category, escaped);
 }
 
 static fmi2Status unsupported(fmi2Component c, const char *function) {
@@ -28,11 +42,9 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
-    (void)nCategories;
-    (void)categories;
     BEGIN("fmi2SetDebugLogging", MODES_ANY);
-    INST->logging_on = loggingOn;
-    return fmi2OK;
+    return (fmi2Status)instance_set_debug_logging(INST, "fmi2SetDebugLogging", loggingOn,
+                                                  nCategories, categories);
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -42,7 +54,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)fmuResourceLocation;
     (void)visible;
     Instance tmp;
-    instance_init(&tmp, instanceName, fmuType == fmi2ModelExchange);
+    instance_init(&tmp, instanceName, fmuType == fmi2ModelExchange, loggingOn);
     tmp.log = log_fmi2;
     tmp.callbacks = (void *)functions;
     tmp.env = functions ? functions->componentEnvironment : NULL;
@@ -58,7 +70,6 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     *inst = tmp;
-    inst->logging_on = loggingOn;
     return inst;
 }
 
@@ -69,16 +80,13 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
                                fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     (void)toleranceDefined;
     (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
     BEGIN("fmi2SetupExperiment", MODE_INSTANTIATED);
-    INST->time = startTime;
-    return fmi2OK;
+    return (fmi2Status)instance_setup_experiment(INST, startTime, stopTimeDefined, stopTime);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     BEGIN("fmi2EnterInitializationMode", MODE_INSTANTIATED);
-    return (fmi2Status)instance_enter_initialization(INST, INST->time);
+    return (fmi2Status)instance_enter_initialization(INST);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
@@ -188,6 +196,12 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     BEGIN("fmi2NewDiscreteStates", MODE_EVENT);
     if (!info) return (fmi2Status)instance_error(INST, "fmi2NewDiscreteStates: null eventInfo");
     memset(info, 0, sizeof(*info));
+    /* state events: a joint reached its limit (clamped here), v_f changed (v_act follows) */
+    info->valuesOfContinuousStatesChanged = model_event_update(&INST->model) ? fmi2True : fmi2False;
+    if (model_jackknifed(&INST->model))
+        return (fmi2Status)instance_error(INST, "fmi2NewDiscreteStates: jackknife: |beta| reached "
+                                                "beta_max = %g rad at t = %.17g",
+                                          INST->model.r[VR_BETA_MAX], INST->time);
     return fmi2OK;
 }
 
@@ -211,6 +225,7 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
     BEGIN("fmi2SetTime", MODE_EVENT | MODE_CONTINUOUS);
     if (!isfinite(time))
         return (fmi2Status)instance_error(INST, "fmi2SetTime: time must be finite");
+    if (instance_check_stop_time(INST, "fmi2SetTime", time) != STATUS_OK) return fmi2Error;
     INST->time = time;
     return fmi2OK;
 }
@@ -245,10 +260,11 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
-    (void)eventIndicators;
     BEGIN("fmi2GetEventIndicators", MODES_ANY & ~MODE_INSTANTIATED);
-    if (ni != 0)
-        return (fmi2Status)instance_error(INST, "fmi2GetEventIndicators: the model has none");
+    if (ni != N_EVENT_INDICATORS || !eventIndicators)
+        return (fmi2Status)instance_error(INST, "fmi2GetEventIndicators: expected %d event "
+                                                "indicators, got %zu", N_EVENT_INDICATORS, ni);
+    model_get_event_indicators(&INST->model, eventIndicators);
     return fmi2OK;
 }
 
@@ -299,28 +315,36 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
 
 fmi2Status fmi2CancelStep(fmi2Component c) { return unsupported(c, "fmi2CancelStep"); }
 
+/* Every status request concerns an asynchronous or discarded doStep, which this slave never has:
+ * the status cannot be supplied (fmi2Discard, FMI 2.0.4 section 4.2.3). */
+static fmi2Status no_status(fmi2Component c, const char *function) {
+    BEGIN(function, MODES_ANY);
+    return (fmi2Status)instance_discard(INST, "%s: no status to report (doStep is synchronous "
+                                              "and never discards)", function);
+}
+
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
     (void)s;
     (void)value;
-    return unsupported(c, "fmi2GetStatus");
+    return no_status(c, "fmi2GetStatus");
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     (void)s;
     (void)value;
-    return unsupported(c, "fmi2GetRealStatus");
+    return no_status(c, "fmi2GetRealStatus");
 }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     (void)s;
     (void)value;
-    return unsupported(c, "fmi2GetIntegerStatus");
+    return no_status(c, "fmi2GetIntegerStatus");
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     (void)s;
     (void)value;
-    return unsupported(c, "fmi2GetBooleanStatus");
+    return no_status(c, "fmi2GetBooleanStatus");
 }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     (void)s;
     (void)value;
-    return unsupported(c, "fmi2GetStringStatus");
+    return no_status(c, "fmi2GetStringStatus");
 }

@@ -27,11 +27,9 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[]) {
-    (void)nCategories;
-    (void)categories;
     BEGIN("fmi3SetDebugLogging", MODES_ANY);
-    INST->logging_on = loggingOn;
-    return fmi3OK;
+    return (fmi3Status)instance_set_debug_logging(INST, "fmi3SetDebugLogging", loggingOn,
+                                                  nCategories, categories);
 }
 
 static void report(fmi3InstanceEnvironment env, fmi3LogMessageCallback logger, const char *msg) {
@@ -97,11 +95,11 @@ fmi3Instance fmi3InstantiateCoSimulation(
         report(instanceEnvironment, logMessage, "fmi3InstantiateCoSimulation: out of memory");
         return NULL;
     }
-    instance_init(inst, instanceName, 0);
+    instance_init(inst, instanceName, 0, loggingOn);
+    inst->is_fmi3 = 1;
     inst->log = log_fmi3;
     inst->callbacks = (void *)logMessage;
     inst->env = instanceEnvironment;
-    inst->logging_on = loggingOn;
     return inst;
 }
 
@@ -112,10 +110,10 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
                                        fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
     (void)toleranceDefined;
     (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
     BEGIN("fmi3EnterInitializationMode", MODE_INSTANTIATED);
-    return (fmi3Status)instance_enter_initialization(INST, startTime);
+    if (instance_setup_experiment(INST, startTime, stopTimeDefined, stopTime) != STATUS_OK)
+        return fmi3Error;
+    return (fmi3Status)instance_enter_initialization(INST);
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {

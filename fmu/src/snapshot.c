@@ -9,11 +9,12 @@
 struct Snapshot {
     ModelData model;
     double time;
+    Mode mode;
 };
 
 #define MAGIC "TSILSNAP"
 #define MAGIC_SIZE 8
-#define FORMAT_VERSION 1u
+#define FORMAT_VERSION 2u /* 2: beta_max added, mode stored */
 #define BYTE_ORDER_MARK 0x01020304u
 #define HEADER_SIZE (MAGIC_SIZE + 4 * sizeof(uint32_t))
 #define BODY_SIZE ((1 + N_REALS) * sizeof(double))
@@ -41,15 +42,36 @@ static Status store(Instance *inst, const char *function, const Snapshot *from, 
 Status snapshot_get(Instance *inst, const char *function, Snapshot **state) {
     if (!instance_allowed(inst, function, MODES_ANY)) return STATUS_ERROR;
     if (!state) return instance_error(inst, "%s: null state pointer", function);
-    const Snapshot now = {inst->model, inst->time};
+    const Snapshot now = {inst->model, inst->time, inst->mode};
     return store(inst, function, &now, state);
+}
+
+static int mode_fits(const Instance *inst, Mode mode) {
+    const int common = MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_TERMINATED;
+    const int own = inst->is_model_exchange ? (MODE_EVENT | MODE_CONTINUOUS) : MODE_STEP;
+    return (mode & (common | own)) && !(mode & (mode - 1)); /* exactly one known bit */
+}
+
+/* The checks every restored state passes: the same as ExitInitializationMode, and a mode this
+ * interface has. Returns NULL if the state is usable, else why not. */
+static const char *unusable(const Instance *inst, const Snapshot *state, char *msg, size_t size) {
+    if (!mode_fits(inst, state->mode))
+        return "saved in a life-cycle mode this interface does not have (Model Exchange vs "
+               "Co-Simulation)";
+    if (!model_check_parameters(&state->model, msg, size)) return msg;
+    return NULL;
 }
 
 Status snapshot_set(Instance *inst, const char *function, const Snapshot *state) {
     if (!instance_allowed(inst, function, MODES_ANY)) return STATUS_ERROR;
     if (!state) return instance_error(inst, "%s: null state", function);
+    char msg[256];
+    const char *problem = unusable(inst, state, msg, sizeof(msg));
+    if (problem)
+        return instance_error(inst, "%s: invalid state: %s; state unchanged", function, problem);
     inst->model = state->model;
     inst->time = state->time;
+    inst->mode = state->mode;
     return STATUS_OK;
 }
 
@@ -93,7 +115,7 @@ Status snapshot_serialize(Instance *inst, const char *function, const Snapshot *
     put_u32(&at, FORMAT_VERSION);
     put_u32(&at, BYTE_ORDER_MARK);
     put_u32(&at, (uint32_t)N_REALS);
-    put_u32(&at, 0u);
+    put_u32(&at, (uint32_t)state->mode);
     memcpy(at, &state->time, sizeof(double));
     memcpy(at + sizeof(double), state->model.r, N_REALS * sizeof(double));
     at += BODY_SIZE;
@@ -124,6 +146,8 @@ Status snapshot_deserialize(Instance *inst, const char *function, const unsigned
     if (problem) return instance_error(inst, "%s: %s (%zu bytes), state unchanged", function,
                                        problem, size);
     Snapshot snap;
+    const unsigned char *mode_at = in + HEADER_SIZE - sizeof(uint32_t);
+    snap.mode = (Mode)get_u32(&mode_at);
     memcpy(&snap.time, in + HEADER_SIZE, sizeof(double));
     memcpy(snap.model.r, in + HEADER_SIZE + sizeof(double), N_REALS * sizeof(double));
     if (!isfinite(snap.time)) return instance_error(inst, "%s: time is not finite", function);
@@ -133,7 +157,7 @@ Status snapshot_deserialize(Instance *inst, const char *function, const unsigned
                                   VARIABLES[i].name);
     }
     char msg[256];
-    if (!model_check_parameters(&snap.model, msg, sizeof(msg)))
-        return instance_error(inst, "%s: invalid parameters: %s", function, msg);
+    const char *unfit = unusable(inst, &snap, msg, sizeof(msg));
+    if (unfit) return instance_error(inst, "%s: invalid state: %s; state unchanged", function, unfit);
     return store(inst, function, &snap, state);
 }

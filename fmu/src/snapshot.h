@@ -1,9 +1,10 @@
 /* FMU state snapshots (FMI get/set/free FMUstate) and their byte form, FMI-version neutral.
- * A snapshot holds everything a rollback needs: every real variable and the FMU time. The
- * life-cycle mode is not part of it (restoring a state does not change which calls are allowed).
+ * A snapshot holds everything a rollback needs: every real variable, the FMU time and the
+ * life-cycle mode (so a state saved in step mode also restarts an FMI 3 instance that an error
+ * terminated). Restoring checks the parameters as ExitInitializationMode does.
  *
- * Serialised form (native byte order; for the platform that wrote it):
- *   "TSILSNAP" | u32 format version | u32 byte-order mark 0x01020304 | u32 N_REALS | u32 0 |
+ * Serialised form (native byte order; for the platform that wrote it), format version 2:
+ *   "TSILSNAP" | u32 format version | u32 byte-order mark 0x01020304 | u32 N_REALS | u32 mode |
  *   f64 time | f64 r[N_REALS] | u64 FNV-1a hash of every byte before it */
 #ifndef SNAPSHOT_H
 #define SNAPSHOT_H
@@ -17,7 +18,8 @@ typedef struct Snapshot Snapshot;
 /* Copies the instance into *state, allocating a snapshot when *state is NULL. */
 Status snapshot_get(Instance *inst, const char *function, Snapshot **state);
 
-/* Makes the instance's variables and time those of the snapshot. */
+/* Makes the instance's variables, time and mode those of the snapshot, if its parameters are
+ * usable and its mode exists for this interface (Co-Simulation or Model Exchange). */
 Status snapshot_set(Instance *inst, const char *function, const Snapshot *state);
 
 /* Frees *state (NULL is allowed) and sets it to NULL. */

@@ -5,7 +5,9 @@
       <SourceFile name="model.c"/>
       <SourceFile name="instance.c"/>
       <SourceFile name="snapshot.c"/>
+      <SourceFile name="real_text.c"/>
       <SourceFile name="fmi3.c"/>
     </SourceFileSet>
+    <Library name="m" description="the C maths library (sin, cos, sincos...): link with -lm on POSIX systems"/>
   </BuildConfiguration>
 </fmiBuildDescription>

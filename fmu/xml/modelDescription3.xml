@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="ArticulatedTractorTrailer" instantiationToken="{8c4e810f-3df3-4a00-8276-176fa3c9f003}"
-  description="Kinematic articulated tractor with front steering towing a trailer (Murillo et al. 2022)" generationTool="tractor-sil (hand-written C)">
+  description="Kinematic articulated tractor with front steering towing a trailer (Murillo et al. 2022)" version="@FMU_VERSION@" generationTool="tractor-sil (hand-written C)" generationDateAndTime="@GENERATION_DATE_AND_TIME@">
   <CoSimulation modelIdentifier="ArticulatedTractorTrailer" canHandleVariableCommunicationStepSize="true"
     hasEventMode="false" canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false"
     canGetAndSetFMUState="true" canSerializeFMUState="true"/>
@@ -12,12 +12,13 @@
     <Unit name="s"><BaseUnit s="1"/></Unit>
   </UnitDefinitions>
   <LogCategories>
-    <Category name="logStatusError" description="errors: call sequence, invalid parameters, non-finite values"/>
-    <Category name="logCalls" description="every FMI call (with debug logging on)"/>
+    <Category name="logStatusError" description="errors: call sequence, invalid parameters, non-finite values, stop time, jackknife"/>
+    <Category name="logStatusDiscard" description="discarded calls: FMI 3 values outside min/max, status requests"/>
+    <Category name="logCalls" description="every FMI call (off unless loggingOn or SetDebugLogging enables it)"/>
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="20" stepSize="0.1"/>
   <ModelVariables>
-    <Float64 name="time" valueReference="0" causality="independent" variability="continuous" description="simulation time"/>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous" description="simulation time" unit="s"/>
     <Float64 name="x_t" valueReference="1" description="trailer axle centre, x (world)" causality="output" variability="continuous" initial="calculated" unit="m"/>
     <Float64 name="y_t" valueReference="2" description="trailer axle centre, y (world)" causality="output" variability="continuous" initial="calculated" unit="m"/>
     <Float64 name="theta_r" valueReference="3" description="rear-block (tractor rear) yaw, counter-clockwise from +x" causality="output" variability="continuous" initial="calculated" unit="rad"/>
@@ -38,40 +39,41 @@
     <Float64 name="v_f" valueReference="27" description="front axle speed command (forward positive)" causality="input" variability="continuous" unit="m/s" min="-30" max="30" start="0"/>
     <Float64 name="omega1" valueReference="28" description="articulation rate command (d gamma/dt)" causality="input" variability="continuous" unit="rad/s" min="-10" max="10" start="0"/>
     <Float64 name="omega2" valueReference="29" description="steering rate command (d phi/dt)" causality="input" variability="continuous" unit="rad/s" min="-10" max="10" start="0"/>
-    <Float64 name="L_f" valueReference="30" description="articulation joint to front axle" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.8"/>
-    <Float64 name="L_r" valueReference="31" description="rear axle to articulation joint" causality="parameter" variability="fixed" initial="exact" unit="m" start="1.3"/>
-    <Float64 name="d1" valueReference="32" description="rear axle to hitch point (behind the rear axle)" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.5"/>
-    <Float64 name="d2" valueReference="33" description="hitch point to trailer axle, must be > 0" causality="parameter" variability="fixed" initial="exact" unit="m" start="1.3"/>
-    <Float64 name="gamma_max" valueReference="34" description="articulation limit: gamma saturates at +-gamma_max" causality="parameter" variability="fixed" initial="exact" unit="rad" start="1.0471975511965976"/>
-    <Float64 name="phi_max" valueReference="35" description="steering limit: phi saturates at +-phi_max" causality="parameter" variability="fixed" initial="exact" unit="rad" start="1.0471975511965976"/>
+    <Float64 name="L_f" valueReference="30" description="articulation joint to front axle" causality="parameter" variability="fixed" initial="exact" unit="m" min="0" start="0.8"/>
+    <Float64 name="L_r" valueReference="31" description="rear axle to articulation joint" causality="parameter" variability="fixed" initial="exact" unit="m" min="0" start="1.3"/>
+    <Float64 name="d1" valueReference="32" description="rear axle to hitch point (behind the rear axle)" causality="parameter" variability="fixed" initial="exact" unit="m" min="0" start="0.5"/>
+    <Float64 name="d2" valueReference="33" description="hitch point to trailer axle, must be > 0" causality="parameter" variability="fixed" initial="exact" unit="m" min="0.01" start="1.3"/>
+    <Float64 name="gamma_max" valueReference="34" description="articulation limit: gamma saturates at +-gamma_max" causality="parameter" variability="fixed" initial="exact" unit="rad" min="0.001" max="3.1" start="1.0471975511965976"/>
+    <Float64 name="phi_max" valueReference="35" description="steering limit: phi saturates at +-phi_max" causality="parameter" variability="fixed" initial="exact" unit="rad" min="0.001" max="1.5" start="1.0471975511965976"/>
     <Float64 name="x_t0" valueReference="36" description="initial trailer axle x" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.0"/>
     <Float64 name="y_t0" valueReference="37" description="initial trailer axle y" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.0"/>
     <Float64 name="theta_r0" valueReference="38" description="initial rear-block yaw" causality="parameter" variability="fixed" initial="exact" unit="rad" start="0.0"/>
     <Float64 name="gamma0" valueReference="39" description="initial articulation angle" causality="parameter" variability="fixed" initial="exact" unit="rad" start="0.0"/>
     <Float64 name="beta0" valueReference="40" description="initial hitch angle" causality="parameter" variability="fixed" initial="exact" unit="rad" start="0.0"/>
     <Float64 name="phi0" valueReference="41" description="initial steering angle" causality="parameter" variability="fixed" initial="exact" unit="rad" start="0.0"/>
-    <Float64 name="v_f0" valueReference="42" description="initial actual speed (only used with tau_v > 0)" causality="parameter" variability="fixed" initial="exact" unit="m/s" start="0.0"/>
-    <Float64 name="tau_gamma" valueReference="43" description="articulation servo time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.0"/>
-    <Float64 name="tau_phi" valueReference="44" description="steering servo time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.0"/>
-    <Float64 name="tau_v" valueReference="45" description="speed time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.0"/>
-    <Float64 name="h_max" valueReference="46" description="largest internal RK4 sub-step (smaller if a lag time constant needs it)" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.02"/>
+    <Float64 name="v_f0" valueReference="42" description="initial actual speed (only used with tau_v > 0)" causality="parameter" variability="fixed" initial="exact" unit="m/s" min="-30" max="30" start="0.0"/>
+    <Float64 name="tau_gamma" valueReference="43" description="articulation servo time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" min="0" start="0.0"/>
+    <Float64 name="tau_phi" valueReference="44" description="steering servo time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" min="0" start="0.0"/>
+    <Float64 name="tau_v" valueReference="45" description="speed time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" min="0" start="0.0"/>
+    <Float64 name="h_max" valueReference="46" description="largest internal RK4 sub-step (smaller if a lag time constant, the speed or a short trailer needs it)" causality="parameter" variability="fixed" initial="exact" unit="s" min="1e-06" max="0.1" start="0.02"/>
+    <Float64 name="beta_max" valueReference="47" description="jackknife limit: a step that would take |beta| beyond it is refused" causality="parameter" variability="fixed" initial="exact" unit="rad" min="0.001" max="3.1" start="1.5707963267948966"/>
   </ModelVariables>
   <ModelStructure>
-    <Output valueReference="1"/>
-    <Output valueReference="2"/>
-    <Output valueReference="3"/>
-    <Output valueReference="4"/>
-    <Output valueReference="5"/>
-    <Output valueReference="6"/>
-    <Output valueReference="9"/>
-    <Output valueReference="19"/>
-    <Output valueReference="20"/>
-    <Output valueReference="21"/>
-    <Output valueReference="22"/>
-    <Output valueReference="23"/>
-    <Output valueReference="24"/>
-    <Output valueReference="25"/>
-    <Output valueReference="26"/>
+    <Output valueReference="1" dependencies=""/>
+    <Output valueReference="2" dependencies=""/>
+    <Output valueReference="3" dependencies=""/>
+    <Output valueReference="4" dependencies=""/>
+    <Output valueReference="5" dependencies=""/>
+    <Output valueReference="6" dependencies=""/>
+    <Output valueReference="9" dependencies="27"/>
+    <Output valueReference="19" dependencies=""/>
+    <Output valueReference="20" dependencies=""/>
+    <Output valueReference="21" dependencies=""/>
+    <Output valueReference="22" dependencies=""/>
+    <Output valueReference="23" dependencies=""/>
+    <Output valueReference="24" dependencies=""/>
+    <Output valueReference="25" dependencies=""/>
+    <Output valueReference="26" dependencies=""/>
     <InitialUnknown valueReference="1"/>
     <InitialUnknown valueReference="2"/>
     <InitialUnknown valueReference="3"/>

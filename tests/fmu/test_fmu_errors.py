@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Model,
     FMU2Slave,
@@ -122,20 +123,40 @@ def test_wrong_guid_is_refused() -> None:
 
 # ------------------------------------------------------------------ invalid parameters
 
+# outside the declared min/max: refused when set, the value is kept
+OUT_OF_RANGE_PARAMETERS = [
+    ({"d2": 0.0}, "d2 = 0 is out of range [0.01, inf]"),
+    ({"d2": -1.3}, "d2 = -1.3 is out of range"),
+    ({"gamma_max": 0.0}, "gamma_max = 0 is out of range [0.001, 3.1]"),
+    ({"phi_max": 2.0}, "phi_max = 2 is out of range [0.001, 1.5]"),
+    ({"L_f": -0.1}, "L_f = -0.1 is out of range [0, inf]"),
+    ({"d1": -0.5}, "d1 = -0.5"),
+    ({"tau_v": -1.0}, "tau_v = -1"),
+    ({"h_max": 0.0}, "h_max = 0 is out of range [1e-06, 0.1]"),
+    ({"h_max": 100.0}, "h_max = 100 is out of range"),
+    ({"beta_max": 3.2}, "beta_max = 3.2 is out of range [0.001, 3.1]"),
+]
+# each value in range, together unusable: refused by ExitInitializationMode
 BAD_PARAMETERS = [
-    ({"d2": 0.0}, "d2 must be > 0"),
-    ({"d2": -1.3}, "d2 must be > 0"),
     ({"L_r": 0.2, "L_f": 0.8, "gamma_max": 2.0}, "L_r + L_f*cos(gamma_max)"),
     ({"L_r": 0.0, "gamma_max": math.pi / 2 + 0.01}, "L_r + L_f*cos(gamma_max)"),
-    ({"gamma_max": 0.0}, "gamma_max"),
-    ({"phi_max": 2.0}, "phi_max"),
-    ({"gamma0": 1.2}, "gamma0"),
-    ({"phi0": -1.1}, "phi0"),
-    ({"L_f": -0.1}, "L_f"),
-    ({"d1": -0.5}, "d1"),
-    ({"tau_v": -1.0}, "tau_v"),
-    ({"h_max": 0.0}, "h_max"),
+    ({"L_r": 0.0, "L_f": 0.0}, "L_r + L_f must be > 0"),
+    ({"gamma0": 1.2}, "|gamma0| must be <= gamma_max"),
+    ({"phi0": -1.1}, "|phi0| must be <= phi_max"),
+    ({"beta0": 0.5, "beta_max": 0.4}, "|beta0| must be <= beta_max"),
 ]
+
+
+@pytest.mark.parametrize(("params", "fragment"), OUT_OF_RANGE_PARAMETERS)
+def test_parameters_outside_their_declared_range_are_refused_when_set(
+    cs: Fmi2, params: dict, fragment: str
+) -> None:
+    cs.fmu.setupExperiment(startTime=0.0)
+    cs.fmu.enterInitializationMode()
+    defaults = cs.get(*params)
+    cs.expect_error(lambda: cs.set(**params), fragment, "value rejected")
+    assert cs.get(*params) == defaults
+    cs.fmu.exitInitializationMode()  # the defaults are still usable
 
 
 @pytest.mark.parametrize(("params", "fragment"), BAD_PARAMETERS)
@@ -147,6 +168,26 @@ def test_invalid_parameters_fail_initialization(cs: Fmi2, params: dict, fragment
     cs.expect_error(lambda: cs.fmu.doStep(0.0, 0.1), "initialization mode")  # never steps
     defaults = {n: float(v) for n, v in zip(params, cs.get(*params), strict=True)}
     assert defaults == params
+
+
+def test_declared_ranges_are_the_enforced_ones(cs: Fmi2) -> None:
+    """Every declared min and max is accepted exactly at the bound and refused just beyond."""
+    md = read_model_description(str(fmu_path(2)))
+    cs.fmu.enterInitializationMode()
+    bounded = [v for v in md.modelVariables if v.causality in ("parameter", "input")]
+    assert {v.name for v in bounded if v.min is not None} >= {"d2", "h_max", "tau_v", "L_f"}
+    for v in bounded:
+        for bound, outside in ((v.min, -1), (v.max, 1)):
+            if bound is None:
+                continue
+            bound = float(bound)
+            cs.fmu.setReal([v.valueReference], [bound])
+            beyond = bound + outside * max(abs(bound), 1.0) * 1e-9
+            cs.expect_error(
+                lambda v=v, beyond=beyond: cs.fmu.setReal([v.valueReference], [beyond]), v.name
+            )
+            assert cs.get(v.name) == [bound]
+        cs.fmu.setReal([v.valueReference], [float(v.start)])
 
 
 @pytest.mark.parametrize("value", [NAN, INF, -INF])
@@ -176,10 +217,18 @@ def test_non_finite_input_is_rejected_and_nothing_is_lost(
     assert outputs[3] == pytest.approx(0.1)
 
 
-@pytest.mark.parametrize(("name", "value"), [("v_f", 30.5), ("omega1", -10.5), ("omega2", 1e300)])
-def test_out_of_range_input_is_rejected(cs: Fmi2, name: str, value: float) -> None:
+@pytest.mark.parametrize(
+    ("name", "value", "text"),
+    [
+        ("v_f", 30.5, "v_f = 30.5 is out of range [-30, 30]"),
+        ("v_f", 30.0000001, "v_f = 30.0000001 is out of range [-30, 30]"),  # the value, exactly
+        ("omega1", -10.5, "omega1 = -10.5 is out of range [-10, 10]"),
+        ("omega2", 1e300, "omega2 = 1e+300 is out of range"),
+    ],
+)
+def test_out_of_range_input_is_rejected(cs: Fmi2, name: str, value: float, text: str) -> None:
     cs.init()
-    cs.expect_error(lambda: cs.set(**{name: value}), name, "out of range")
+    cs.expect_error(lambda: cs.set(**{name: value}), text)
     assert cs.get(name) == [0.0]
 
 
@@ -221,34 +270,67 @@ def cs3() -> Iterator[Fmi3]:
     fmu.close()
 
 
-def test_fmi3_call_sequence_parameters_and_inputs(cs3: Fmi3) -> None:
+def status_of(call) -> int:
+    """The FMI status of a call fmpy turns into an exception."""
+    try:
+        call()
+    except FMICallException as exc:
+        return exc.status
+    return 0
+
+
+def test_fmi3_an_error_terminates_the_instance_until_reset(cs3: Fmi3) -> None:
     fmu, vr = cs3.fmu, cs3.vr
-    with pytest.raises(Exception, match="error"):
-        fmu.doStep(0.0, 0.1)
+    assert status_of(lambda: fmu.doStep(0.0, 0.1)) == 3
     assert "fmi3DoStep must not be called in instantiated" in cs3.log[-1]
+    # FMI 3 state machine: after fmi3Error the instance is in Terminated
+    assert status_of(fmu.enterInitializationMode) == 3
+    assert "must not be called in terminated" in cs3.log[-1]
+    fmu.reset()
     fmu.enterInitializationMode()
-    fmu.setFloat64([vr["d2"]], [-1.0])
-    with pytest.raises(Exception, match="error"):
-        fmu.exitInitializationMode()
-    assert "d2 must be > 0" in cs3.log[-1]
     fmu.setFloat64([vr["d2"]], [1.3])
     fmu.exitInitializationMode()
-    with pytest.raises(Exception, match="error"):
-        fmu.setFloat64([vr["omega1"]], [NAN])
-    assert "omega1 must be finite" in cs3.log[-1]
     fmu.setFloat64([vr["v_f"]], [1.0])
     fmu.doStep(0.0, 1.0)
     assert fmu.getFloat64([vr["x_t"]]) == [pytest.approx(1.0)]
-    with pytest.raises(Exception, match="error"):
-        fmu.getInt32([vr["x_t"]])
+    assert status_of(lambda: fmu.getInt32([vr["x_t"]])) == 3
     assert "not supported" in cs3.log[-1]
+    assert status_of(lambda: fmu.doStep(1.0, 0.1)) == 3  # terminated by that error
+    assert fmu.getFloat64([vr["x_t"]]) == [pytest.approx(1.0)]  # the values stay readable
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "text"),
+    [
+        ("omega1", NAN, "omega1 must be finite"),
+        ("v_f", 30.0000001, "v_f = 30.0000001 is out of range [-30, 30]"),
+        ("d2", 0.0, "d2 = 0 is out of range [0.01, inf]"),
+    ],
+)
+def test_fmi3_min_max_violations_are_discarded_and_the_instance_carries_on(
+    cs3: Fmi3, name: str, value: float, text: str
+) -> None:
+    fmu, vr = cs3.fmu, cs3.vr
+    fmu.enterInitializationMode()
+    if name == "d2":
+        assert status_of(lambda: fmu.setFloat64([vr[name]], [value])) == 2  # fmi3Discard
+        assert text in cs3.log[-1] and cs3.log[-1].startswith("2:")
+        assert fmu.getFloat64([vr[name]]) == [1.3]
+    fmu.exitInitializationMode()
+    fmu.setFloat64([vr["v_f"]], [1.0])
+    if name != "d2":
+        assert status_of(lambda: fmu.setFloat64([vr["v_f"], vr[name]], [2.0, value])) == 2
+        assert text in cs3.log[-1] and cs3.log[-1].startswith("2:")
+    assert fmu.getFloat64([vr["v_f"]]) == [1.0]  # all or nothing
+    fmu.doStep(0.0, 1.0)  # not terminated
+    assert fmu.getFloat64([vr["x_t"]]) == [pytest.approx(1.0)]
 
 
 # ------------------------------------------------------------------ the Python wrapper
 
 
 def test_fmu_plant_reports_the_fmu_message() -> None:
-    with pytest.raises(FmuError, match="d2 must be > 0"):
+    with pytest.raises(FmuError, match=r"d2 = 0 is out of range \[0.01, inf\]"):
         FmuPlant(params={"d2": 0.0})
     with FmuPlant() as plant:
         plant.set_inputs(1.0, 0.0, 0.0)

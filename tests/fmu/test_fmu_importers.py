@@ -34,7 +34,11 @@ PARAMETERS = [
     "tau_phi",
     "tau_v",
     "h_max",
+    "beta_max",
 ]
+# the schedule reverses with beta already large: the hitch passes 90 degrees (kinematics only,
+# the jackknife limit is widened for these accuracy checks)
+WIDE = {"beta_max": 3.1}
 # piecewise-constant inputs: (start time, v_f, omega1, omega2)
 SCHEDULE = [(0.0, 1.5, 0.10, 0.05), (4.0, 1.0, -0.15, 0.0), (8.0, -0.8, 0.05, -0.1)]
 STOP = 12.0
@@ -105,6 +109,10 @@ def test_simulate_fmu_matches_reference(
         input=input_signal(),
         output=OUTPUTS,
         relative_tolerance=1e-10,
+        start_values=WIDE,
+        # fmpy's CVode (normal mode) evaluates derivatives beyond the stop time, which the FMU
+        # refuses as the standard requires: an ME run with fmpy must not declare the stop time
+        set_stop_time=fmi_type == "CoSimulation",
     )
     assert result["time"][-1] == pytest.approx(STOP)
     for name in OUTPUTS:
@@ -116,7 +124,12 @@ def test_simulate_fmu_matches_reference(
 def test_fmi2_and_fmi3_co_simulation_agree_exactly(fmu2: Path, fmu3: Path) -> None:
     results = [
         simulate_fmu(
-            str(p), stop_time=STOP, output_interval=0.1, input=input_signal(), output=OUTPUTS
+            str(p),
+            stop_time=STOP,
+            output_interval=0.1,
+            input=input_signal(),
+            output=OUTPUTS,
+            start_values=WIDE,
         )
         for p in (fmu2, fmu3)
     ]
@@ -131,8 +144,9 @@ def ecospy_final_state(path: Path) -> np.ndarray:
         pytest.skip(f"ecospy cannot be loaded here ({exc}); on Debian: apt-get install libtbb12")
     with EcosSimulationStructure() as structure:
         structure.add_model("plant", str(path))
+        structure.add_parameter_set("wide", {f"plant::{k}": v for k, v in WIDE.items()})
         with EcosSimulation(structure=structure, step_size=0.1) as sim:
-            sim.init()
+            sim.init(parameter_set="wide")
             times = [s[0] for s in SCHEDULE] + [STOP]
             for i, (_, *u) in enumerate(SCHEDULE):
                 for name, value in zip(INPUTS, u, strict=True):
@@ -170,6 +184,11 @@ def test_fmu_compiles_from_its_sources(
         for f in unzipped.rglob("*"):
             z.write(f, f.relative_to(unzipped))
     result = simulate_fmu(
-        str(rebuilt), stop_time=STOP, output_interval=0.1, input=input_signal(), output=STATES
+        str(rebuilt),
+        stop_time=STOP,
+        output_interval=0.1,
+        input=input_signal(),
+        output=STATES,
+        start_values=WIDE,
     )
     np.testing.assert_allclose(final_state(result), reference_final_state(), atol=1e-8)

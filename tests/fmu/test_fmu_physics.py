@@ -40,7 +40,7 @@ def lateral_speed(
 def test_no_slip_constraints_hold_on_the_outputs() -> None:
     rng = np.random.default_rng(7)
     dt = 0.002
-    with FmuPlant() as plant:
+    with FmuPlant(params={"beta_max": 3.1}) as plant:  # the random reversing jackknifes
         # inputs change every 0.5 s; differences are taken away from the switching instants
         rows = run(plant, random_segments(rng, 24, 0.5), substeps=250)
     out = {k: np.array([r[k] for r in rows]) for k in rows[0]}

@@ -17,7 +17,8 @@ from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError, FmuPlant
 
 OUTPUTS = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi", "x_f", "y_f")
-HEADER = struct.Struct("=8sIIII")  # magic, version, byte-order mark, N_REALS, reserved
+HEADER = struct.Struct("=8sIIII")  # magic, version, byte-order mark, N_REALS, mode
+MODE_STEP, MODE_EVENT = 4, 8  # fmu/src/instance.h
 DT = 0.1
 
 
@@ -97,8 +98,9 @@ def test_a_serialised_state_continues_in_a_fresh_instance(cs: Fmi2) -> None:
 def test_the_serialised_form_is_the_documented_layout(cs: Fmi2) -> None:
     state = cs.fmu.getFMUstate()
     data = cs.fmu.serializeFMUstate(state)
-    magic, version, mark, n_reals, reserved = HEADER.unpack_from(data)
-    assert (magic, version, mark, reserved) == (b"TSILSNAP", 1, 0x01020304, 0)
+    magic, version, mark, n_reals, mode = HEADER.unpack_from(data)
+    assert (magic, version, mark, mode) == (b"TSILSNAP", 2, 0x01020304, MODE_STEP)
+    assert n_reals == 1 + len(cs.vr)  # time and every variable of the FMI 2 model description
     assert len(data) == HEADER.size + 8 * (1 + n_reals) + 8
     assert struct.unpack_from("=Q", data, len(data) - 8)[0] == fnv1a(data[:-8])
     cs.fmu.freeFMUstate(state)
@@ -179,7 +181,7 @@ def corruptions(data: bytes, vr: dict[str, int]) -> dict[str, tuple[bytes, str]]
         "too long": (data + b"\0", "wrong size"),
         "bad magic": (resealed(b"XXXXXXXX" + body[8:]), "bad magic"),
         "newer format": (
-            resealed(body[:8] + struct.pack("=I", 2) + body[12:]),
+            resealed(body[:8] + struct.pack("=I", 3) + body[12:]),
             "format version",
         ),
         "byte order": (
@@ -189,6 +191,11 @@ def corruptions(data: bytes, vr: dict[str, int]) -> dict[str, tuple[bytes, str]]
         "other model": (
             resealed(body[:16] + struct.pack("=I", n_reals + 1) + body[20:]),
             "other variables",
+        ),
+        "no mode": (resealed(body[:20] + struct.pack("=I", 0) + body[24:]), "life-cycle mode"),
+        "Model Exchange mode": (
+            resealed(body[:20] + struct.pack("=I", MODE_EVENT) + body[24:]),
+            "life-cycle mode",
         ),
         "bit flip": (bytes(flipped), "hash mismatch"),
         "NaN time": (
@@ -201,7 +208,7 @@ def corruptions(data: bytes, vr: dict[str, int]) -> dict[str, tuple[bytes, str]]
         ),
         "bad parameter": (
             resealed(body[:d2_at] + struct.pack("=d", -1.0) + body[d2_at + 8 :]),
-            "d2 must be > 0",
+            "d2 = -1 is outside its range [0.01, inf]",
         ),
     }
 
