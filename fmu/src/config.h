@@ -100,7 +100,7 @@ static const VariableInfo VARIABLES[N_REALS] = {
     [VR_TAU_PHI] = {"tau_phi", KIND_PARAMETER, 0.0, AT_LEAST(0.0)},
     [VR_TAU_V] = {"tau_v", KIND_PARAMETER, 0.0, AT_LEAST(0.0)},
     [VR_H_MAX] = {"h_max", KIND_PARAMETER, 0.02, 1e-6, 0.1},
-    [VR_BETA_MAX] = {"beta_max", KIND_PARAMETER, 90.0 * DEG, 0.001, 3.1},
+    [VR_BETA_MAX] = {"beta_max", KIND_PARAMETER, 90.0 * DEG, AT_LEAST(0.001)},
 };
 
 #endif

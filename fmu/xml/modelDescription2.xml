@@ -175,7 +175,7 @@
       <Real unit="s" min="1e-06" max="0.1" start="0.02"/>
     </ScalarVariable>
     <ScalarVariable name="beta_max" valueReference="47" description="jackknife limit: a step that would take |beta| beyond it is refused" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" min="0.001" max="3.1" start="1.5707963267948966"/>
+      <Real unit="rad" min="0.001" start="1.5707963267948966"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

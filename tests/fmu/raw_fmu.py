@@ -14,13 +14,23 @@ from sil.fmu_locator import fmu_path
 
 
 class Logged(list):
+    """Messages as "status:text"; `categories` holds the category of each."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.categories: list[str] = []
+
     def last(self) -> str:
         return self[-1] if self else ""
 
+    def add(self, status: int, category: bytes, message: bytes) -> None:
+        self.append(f"{status}:{message.decode()}")
+        self.categories.append(category.decode())
+
 
 def fmi2_callbacks(log: Logged) -> fmi2CallbackFunctions:
-    def logger(_env, _name, status, _category, message) -> None:
-        log.append(f"{status}:{message.decode()}")
+    def logger(_env, _name, status, category, message) -> None:
+        log.add(status, category, message)
 
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -30,7 +40,7 @@ def fmi2_callbacks(log: Logged) -> fmi2CallbackFunctions:
 class Fmi2:
     """A raw FMI 2 instance (CS or ME) and the messages it logged."""
 
-    def __init__(self, path: Path, kind: type = FMU2Slave) -> None:
+    def __init__(self, path: Path, kind: type = FMU2Slave, logging_on: bool = False) -> None:
         md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.dir = extract(str(path))
@@ -38,10 +48,10 @@ class Fmi2:
             guid=md.guid, unzipDirectory=self.dir, modelIdentifier=md.coSimulation.modelIdentifier
         )
         self.log = Logged()
-        self.fmu.instantiate(callbacks=fmi2_callbacks(self.log))
+        self.fmu.instantiate(callbacks=fmi2_callbacks(self.log), loggingOn=logging_on)
 
-    def init(self, **params: float) -> None:
-        self.fmu.setupExperiment(startTime=0.0)
+    def init(self, stop_time: float | None = None, **params: float) -> None:
+        self.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
         self.fmu.enterInitializationMode()
         self.set(**params)
         self.fmu.exitInitializationMode()
@@ -66,7 +76,7 @@ class Fmi2:
 
 
 class Fmi3:
-    def __init__(self) -> None:
+    def __init__(self, logging_on: bool = False) -> None:
         path = fmu_path(3)
         md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -76,11 +86,11 @@ class Fmi3:
         )
         self.log = Logged()
 
-        def logger(_env, status, _category, message) -> None:
-            self.log.append(f"{status}:{message.decode()}")
+        def logger(_env, status, category, message) -> None:
+            self.log.add(status, category, message)
 
         self._logger = fmi3LogMessageCallback(logger)
-        self.fmu.instantiate(logMessage=self._logger)
+        self.fmu.instantiate(logMessage=self._logger, loggingOn=logging_on)
 
     def close(self) -> None:
         self.fmu.freeInstance()
