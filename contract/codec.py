@@ -56,8 +56,15 @@ def decode(data: bytes | bytearray | memoryview, expected: type[T]) -> T:
     if kind != expected.TYPE:  # type: ignore[attr-defined]
         raise ContractError(f"expected a {expected.TYPE!r} payload, got type {kind!r}")  # type: ignore[attr-defined]
     version = obj.get("version")
-    if version != VERSION or isinstance(version, bool):
-        raise ContractError(f"unsupported {kind} version {version!r}; this side speaks {VERSION}")
+    if version != VERSION or isinstance(version, bool) or not isinstance(version, int):
+        shown = version if isinstance(version, int | float | str | None) else type(version).__name__
+        raise ContractError(
+            f"unsupported {kind} version {str(shown)[:20]}; this side speaks {VERSION}"
+        )
+    unknown = set(obj) - {"type", "version"} - expected.FIELDS  # type: ignore[attr-defined]
+    if unknown:
+        names = sorted(str(k)[:40] for k in unknown)[:5]
+        raise ContractError(f"{kind} payload has unknown field(s) {names}")
     return expected.from_payload(obj)  # type: ignore[attr-defined,no-any-return]
 
 
@@ -77,6 +84,10 @@ def _parse(data: bytes) -> dict[str, Any]:
         obj = json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise ContractError(f"payload is not valid UTF-8 JSON: {exc}") from exc
+    except ValueError as exc:  # an integer beyond Python's digit limit (4300) fails while parsing
+        raise ContractError(
+            f"payload has a number that cannot be read: {_first_line(exc)}"
+        ) from exc
     if not isinstance(obj, dict):
         raise ContractError("payload must be a JSON object")
     return obj
@@ -85,3 +96,7 @@ def _parse(data: bytes) -> dict[str, Any]:
 def _reject_constant(name: str) -> float:
     # Python's json accepts NaN/Infinity literals; the contract does not.
     raise ContractError(f"non-finite number {name} in payload")
+
+
+def _first_line(exc: BaseException) -> str:
+    return str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__

@@ -52,6 +52,7 @@ class PlantState:
     """Measured plant state at sim time t (published by the plant, seq k at t = k·Ts)."""
 
     TYPE: ClassVar[str] = "plant_state"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(("seq", "t", "state", "u_applied"))
     seq: int
     t: float
     x: tuple[float, ...]  # STATE_NAMES order
@@ -80,6 +81,9 @@ class Command:
     """The NMPC's command for state seq (v_f m/s, omega1 articulation rate, omega2 steering rate)."""
 
     TYPE: ClassVar[str] = "command"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(
+        ("seq", "t", "u", "mode", "solver_status", "solve_ms", "failures")
+    )
     seq: int
     t: float
     u: tuple[float, ...]  # INPUT_NAMES order
@@ -117,6 +121,9 @@ class Plan:
     """The predicted horizon of the solve for state seq: N+1 states, N inputs, step Ts."""
 
     TYPE: ClassVar[str] = "plan"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(
+        ("seq", "t", "Ts", "state_names", "input_names", "states", "inputs")
+    )
     seq: int
     t: float
     Ts: float
@@ -154,6 +161,9 @@ class EcuStatus:
     """What the tractor ECU reports back over CAN (ArticulatedState), republished by the gateway."""
 
     TYPE: ClassVar[str] = "ecu_status"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(
+        ("seq", "t", "state", "exit_code", "gamma", "phi", "v_f", "frames_ok", "frames_rejected")
+    )
     seq: int  # alive counter of the frame, or a running count
     t: float
     state: str  # off | armed | engaged | fault
@@ -200,6 +210,7 @@ class SolveRequest:
     nearest sample in time `t`)."""
 
     TYPE: ClassVar[str] = "solve_request"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(("state", "u_prev", "step", "reference"))
     x: tuple[float, ...]
     u_prev: tuple[float, ...] = (0.0, 0.0, 0.0)
     step: int | None = None
@@ -233,6 +244,7 @@ class SolveRequest:
 @dataclass(frozen=True)
 class SolveReply:
     TYPE: ClassVar[str] = "solve_reply"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(("ok", "command", "plan", "error"))
     ok: bool
     command: Command | None = None
     plan: Plan | None = None
@@ -262,6 +274,7 @@ class ConfigMessage:
     """Read (no `changes`) or update the controller's options; the reply carries the result."""
 
     TYPE: ClassVar[str] = "config"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(("changes", "config", "ok", "error"))
     changes: Mapping[str, Any] = field(default_factory=dict)
     config: Mapping[str, Any] = field(default_factory=dict)
     ok: bool = True
@@ -278,8 +291,8 @@ class ConfigMessage:
     @classmethod
     def from_payload(cls, obj: Mapping[str, Any]) -> ConfigMessage:
         return cls(
-            changes=_object(obj.get("changes", {}), "changes"),
-            config=_object(obj.get("config", {}), "config"),
+            changes=f.plain_json(_object(obj.get("changes", {}), "changes"), "changes"),
+            config=f.plain_json(_object(obj.get("config", {}), "config"), "config"),
             ok=f.flag(obj.get("ok", True), "ok"),
             error=f.text(obj.get("error", ""), "error", max_len=2000),
         )
@@ -297,6 +310,7 @@ def _object(value: Any, name: str) -> dict[str, Any]:
 @dataclass(frozen=True)
 class GatewayAck:
     TYPE: ClassVar[str] = "gateway_ack"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(("seq", "t", "counter", "clamped", "counts"))
     seq: int  # the command's seq (= the plant state it answers)
     t: float  # the command's sim time
     counter: int  # alive counter of the last ArticulatedCmd sent for it
