@@ -57,8 +57,8 @@ class FmuError(RuntimeError):
 class FmuPlant:
     """One instance of the plant FMU (FMI 2 Co-Simulation), ready to step after construction.
 
-    params: FMU parameters by name (L_f, L_r, d1, d2, gamma_max, phi_max, tau_gamma, tau_phi,
-    tau_v, h_max, or the initial-pose parameters x_t0 ...); initial: the start pose by state name
+    params: FMU parameters by name (L_f, L_r, d1, d2, gamma_max, phi_max, beta_max, tau_gamma,
+    tau_phi, tau_v, h_max, or the initial-pose parameters x_t0 ...); initial: the start pose by state name
     (x_t, y_t, theta_r, gamma, beta, phi, and v_f for the speed lag's initial value).
     """
 
