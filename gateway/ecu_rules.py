@@ -48,7 +48,8 @@ class EcuRulesConfig:
         if not self.v_f_accel > 0 or not math.isfinite(self.v_f_accel):
             raise ValueError(f"v_f_accel must be a finite number > 0, got {self.v_f_accel!r}")
         token = self.session_token
-        if token is not None and not (isinstance(token, int) and 0 < token < TOKEN_LIMIT):
+        valid = isinstance(token, int) and not isinstance(token, bool) and 0 < token < TOKEN_LIMIT
+        if token is not None and not valid:
             raise ValueError(f"session_token must be in 1..2^32-1, got {token!r}")
 
 

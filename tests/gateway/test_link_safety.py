@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import uuid
+from dataclasses import replace
 
 import can
 import pytest
@@ -156,6 +157,10 @@ def test_1_the_session_token_enters_the_crc_of_every_command_bit_for_bit() -> No
     frame = ArticulatedCmd("engaged", 1.0, 0.1, -0.1, counter=3, session=SESSION)
     msg = CODEC.encode(frame).message
     assert CODEC.decode(msg, SESSION) == frame
+    plain = CODEC.encode(replace(frame, session=NO_SESSION)).message  # no token in the CRC
+    assert isinstance(CODEC.decode(plain, SESSION), Rejected)  # engaged: refused
+    off = CODEC.encode(ArticulatedCmd("off", 0.0, 0.0, 0.0, counter=4)).message
+    assert CODEC.decode(off, SESSION) == ArticulatedCmd("off", 0, 0, 0, counter=4)  # off: fine
     for bit in range(32):  # any other token (here: one bit different) fails the CRC
         got = CODEC.decode(msg, SESSION ^ (1 << bit))
         assert isinstance(got, Rejected) and got.kind == "bad_crc", bit
@@ -413,3 +418,27 @@ def test_a_session_frame_with_a_bad_crc_or_token_zero_is_never_learned() -> None
     zero[2:6] = b"\0\0\0\0"
     assert core.on_frame(0.0, can.Message(arbitration_id=CODEC.session.frame_id, data=zero)) is None
     assert core.session == NO_SESSION and core.counts.state_rejected == 2
+
+
+@pytest.mark.parametrize(
+    "option",
+    [
+        {"session_token": 0},
+        {"session_token": 1 << 32},
+        {"session_token": True},
+        {"auto_acknowledge_s": -0.1},
+        {"auto_acknowledge_s": float("nan")},
+        {"v_f_accel": 0.0},
+        {"v_f_accel": float("inf")},
+    ],
+)
+def test_ecu_rules_config_refuses_out_of_range_options(option: dict) -> None:
+    with pytest.raises(ValueError, match=next(iter(option))):
+        EcuRulesConfig(**option)
+
+
+def test_an_acknowledge_without_a_fault_or_while_in_fault_changes_nothing() -> None:
+    rules = EcuRules(EcuRulesConfig(session_token=SESSION))
+    assert not rules.acknowledge(0.0) and rules.exit_code == "none"
+    rules.bus_lost(0.0)
+    assert not rules.acknowledge(0.1) and rules.exit_code == "can_timeout"  # still in fault
