@@ -99,4 +99,5 @@ def _reject_constant(name: str) -> float:
 
 
 def _first_line(exc: BaseException) -> str:
-    return str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
+    text = str(exc).splitlines()[0].split(";")[0] if str(exc) else type(exc).__name__
+    return text[:120]

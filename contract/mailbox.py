@@ -30,6 +30,15 @@ class Mailbox(Generic[T]):
             self._items.append(item)
             self._ready.notify()
 
+    def offer(self, item: T) -> bool:
+        """Never blocks: add the item unless full (then False, nothing dropped, nothing added)."""
+        with self._ready:
+            if len(self._items) == self._items.maxlen:
+                return False
+            self._items.append(item)
+            self._ready.notify()
+            return True
+
     def get(self, timeout: float) -> T | None:
         """The oldest item, or None after `timeout` seconds without one."""
         with self._ready:

@@ -274,11 +274,12 @@ class ConfigMessage:
     """Read (no `changes`) or update the controller's options; the reply carries the result."""
 
     TYPE: ClassVar[str] = "config"
-    FIELDS: ClassVar[frozenset[str]] = frozenset(("changes", "config", "ok", "error"))
+    FIELDS: ClassVar[frozenset[str]] = frozenset(("changes", "config", "ok", "error", "status"))
     changes: Mapping[str, Any] = field(default_factory=dict)
     config: Mapping[str, Any] = field(default_factory=dict)
     ok: bool = True
     error: str = ""
+    status: Mapping[str, int] = field(default_factory=dict)  # the service's counters (replies)
 
     def to_payload(self) -> dict[str, Any]:
         return {
@@ -286,6 +287,7 @@ class ConfigMessage:
             "config": dict(self.config),
             "ok": self.ok,
             "error": self.error,
+            "status": dict(self.status),
         }
 
     @classmethod
@@ -295,6 +297,10 @@ class ConfigMessage:
             config=f.plain_json(_object(obj.get("config", {}), "config"), "config"),
             ok=f.flag(obj.get("ok", True), "ok"),
             error=f.text(obj.get("error", ""), "error", max_len=2000),
+            status={
+                str(k): f.integer(v, f"status.{k}")
+                for k, v in _object(obj.get("status", {}), "status").items()
+            },
         )
 
 

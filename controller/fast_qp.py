@@ -12,6 +12,9 @@ QP's stationarity (backward recursion over the state rows) - the exact Hessian n
 
 from __future__ import annotations
 
+import functools
+import os
+import tempfile
 from dataclasses import dataclass
 
 import casadi as ca
@@ -265,10 +268,18 @@ def _compiled(f: ca.Function, jit: bool) -> ca.Function:
     """f compiled to C by the system compiler (7x faster here), or f itself if jit is off."""
     if not jit:
         return f
-    opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}}
+    # The compiler's .c/.o/.so go to a temp dir, not the working directory (a controller killed
+    # during start-up would leave them behind there).
+    jit_options = {"flags": ["-O2"], "directory": _jit_directory()}
+    opts = {"jit": True, "compiler": "shell", "jit_options": jit_options}
     return ca.Function(
         f.name() + "_c", f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out(), opts
     )
+
+
+@functools.cache
+def _jit_directory() -> str:
+    return tempfile.mkdtemp(prefix="tractor-sil-jit-") + os.sep
 
 
 def _stage_hessian(h: ca.SX) -> ca.SX:

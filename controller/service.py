@@ -7,14 +7,22 @@
 
 Zenoh callbacks never run controller code: each subscriber and queryable callback only drops the
 sample into a Mailbox, drained by a worker thread (see contract.mailbox for why not zenoh's channels).
+
+No payload can stop a worker: a bug in a handler is logged with its traceback, counted in
+`stats.errors` and the worker goes on; a worker that ends anyway withdraws the token and sets
+`failed`, so the process exits non-zero instead of living on as a zombie. Queries beyond the
+inbox capacity get an explicit "busy" reply; the cyclic path (plant state -> command) has its own
+worker and lock, so a flood of one-shot solves never holds it up.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import threading
-from collections.abc import Mapping
+import time
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -32,6 +40,7 @@ from contract import (
     decode,
     encode,
     encoding,
+    fields,
 )
 from contract.mailbox import Mailbox
 from controller.config import NmpcConfig
@@ -44,6 +53,19 @@ log = logging.getLogger("tractor_sil.controller")
 
 MODES = {"nmpc": "track", "fallback": "fallback", "stop": "stop"}
 POLL_S = 0.05  # worker wake-up to notice a stop request
+SOLVE_INBOX = 16  # one-shot solves waiting; more get "busy" (a solve takes ~2-50 ms)
+CONFIG_INBOX = 4  # config queries have their own inbox, so a solve flood cannot starve them
+RUNNING_S = 2.0  # a plant state this recent means a run is in progress
+
+# What one config change may cost (issue 13: Ts = 1e-5 took 2.6 GB, N = 500 blocked 7 s).
+TS_RANGE = (0.01, 1.0)  # s; the reference is resampled at Ts, so memory grows with 1/Ts
+MAX_N = 200  # horizon steps
+MAX_HORIZON_S = 30.0  # N * Ts
+MAX_REFERENCE_ROWS = 200_000
+# Changes that rebuild or re-time the loop: refused while a plant is running.
+UNSAFE_WHILE_RUNNING = frozenset(
+    ("Ts", "N", "model", "solver", "vehicle", "scenario", "reference", "max_iter")
+)
 
 
 @dataclasses.dataclass
@@ -53,6 +75,10 @@ class ServiceStats:
     rejected: int = 0  # payloads that failed decoding or validation
     skipped: int = 0  # stale states dropped because a newer one was already waiting
     queries: int = 0
+    busy: int = 0  # queries answered "busy" because their inbox was full
+    dropped_states: int = 0  # states pushed out of a full inbox before the worker saw them
+    errors: int = 0  # handler bugs caught (logged with traceback); the worker went on
+    new_runs: int = 0  # times a plant state's seq went back: guidance reset for a new run
 
 
 class NmpcService:
@@ -70,8 +96,12 @@ class NmpcService:
         self.session = session
         self.keys = keys or KeySpace()
         self.stats = ServiceStats()
-        self._lock = threading.Lock()  # guards the guidance objects against a config swap
+        self._lock = threading.Lock()  # guards the cyclic guidance against a config swap
+        self._oneshot_lock = threading.Lock()  # the one-shot solver, apart from the cyclic path
         self._stop = threading.Event()
+        self.failed = threading.Event()  # a worker ended on its own: the process must exit
+        self._last_seq = -1
+        self._last_state_at = -math.inf
         self._scenario = scenario
         self._reference = reference
         self.guidance, self._oneshot = self._build(config)
@@ -96,16 +126,15 @@ class NmpcService:
         self._cmd_pub = s.declare_publisher(k.nmpc_cmd, encoding=encoding(Command), **cyclic)
         self._plan_pub = s.declare_publisher(k.nmpc_plan, encoding=encoding(Plan), **cyclic)
         self._states: Mailbox[bytes] = Mailbox(256)
-        self._queries: Mailbox[tuple[str, zenoh.Query]] = Mailbox(32)
+        self._inboxes: dict[str, Mailbox[zenoh.Query]] = {
+            "config": Mailbox(CONFIG_INBOX),
+            "solve": Mailbox(SOLVE_INBOX),
+        }
         self._state_sub = s.declare_subscriber(
             k.plant_state, lambda sample: self._states.put(sample.payload.to_bytes())
         )
-        self._solve_q = s.declare_queryable(
-            k.nmpc_solve, lambda query: self._queries.put(("solve", query))
-        )
-        self._config_q = s.declare_queryable(
-            k.nmpc_config, lambda query: self._queries.put(("config", query))
-        )
+        self._solve_q = s.declare_queryable(k.nmpc_solve, lambda q: self._admit("solve", q))
+        self._config_q = s.declare_queryable(k.nmpc_config, lambda q: self._admit("config", q))
         self._set_healthy(True)
 
     def _set_healthy(self, healthy: bool) -> None:
@@ -116,8 +145,8 @@ class NmpcService:
             self._token = None
 
     def start(self) -> NmpcService:
-        for target, name in ((self._state_loop, "nmpc-state"), (self._query_loop, "nmpc-query")):
-            thread = threading.Thread(target=target, name=name, daemon=True)
+        for body, name in ((self._state_once, "nmpc-state"), (self._query_once, "nmpc-query")):
+            thread = threading.Thread(target=self._worker, args=(body,), name=name, daemon=True)
             thread.start()
             self._threads.append(thread)
         return self
@@ -142,14 +171,34 @@ class NmpcService:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def status(self) -> dict[str, int]:
+        """The service's counters (also in every config reply), drops included."""
+        self.stats.dropped_states = self._states.dropped
+        return dataclasses.asdict(self.stats)
+
+    # -- workers --------------------------------------------------------------------------
+    def _worker(self, body: Callable[[], None]) -> None:
+        """Run body until stopped; a bug in it is logged and counted, never the end of the loop."""
+        try:
+            while not self._stop.is_set():
+                try:
+                    body()
+                except Exception:
+                    self.stats.errors += 1
+                    log.exception("controller worker: handler failed; going on")
+        finally:
+            if not self._stop.is_set():  # ended on its own (BaseException): no zombie
+                log.critical("controller worker %s ended; withdrawing", threading.current_thread())
+                self.failed.set()
+                self._set_healthy(False)
+
     # -- cyclic path: plant state -> command -------------------------------------------------
-    def _state_loop(self) -> None:
-        while not self._stop.is_set():
-            states = [s for s in map(self._decode_state, self._states.get_all(POLL_S)) if s]
-            if states:
-                # Answer only the newest state: in real-time mode a stale command is worse than none.
-                self.stats.skipped += len(states) - 1
-                self._on_state(states[-1])
+    def _state_once(self) -> None:
+        states = [s for s in map(self._decode_state, self._states.get_all(POLL_S)) if s]
+        if states:
+            # Answer only the newest state: in real-time mode a stale command is worse than none.
+            self.stats.skipped += len(states) - 1
+            self._on_state(states[-1])
 
     def _decode_state(self, payload: bytes) -> PlantState | None:
         try:
@@ -160,6 +209,10 @@ class NmpcService:
             return None
 
     def _on_state(self, state: PlantState) -> None:
+        self._last_state_at = time.monotonic()
+        if state.seq < self._last_seq:
+            self._new_run(state.seq)
+        self._last_seq = state.seq
         try:
             with self._lock:
                 cmd = self.guidance.step(
@@ -179,17 +232,48 @@ class NmpcService:
             self._plan_pub.put(encode(plan))
         self._set_healthy(not stopping)
 
+    def _new_run(self, seq: int) -> None:
+        """seq went back: a new plant run. Only then is a latched stop cleared (the rule for
+        far-off states: five of them latch a stop that lasts until the plant starts over; with
+        per-run credentials only the run's own plant can publish states)."""
+        self.stats.new_runs += 1
+        log.info("plant state seq %d after %d: a new run, guidance reset", seq, self._last_seq)
+        with self._lock:
+            self.guidance.reset()
+
     # -- queries --------------------------------------------------------------------------
-    def _query_loop(self) -> None:
-        handlers = {"solve": self._on_solve, "config": self._on_config}
-        while not self._stop.is_set():
-            item = self._queries.get(POLL_S)
-            if item is None:
-                continue
-            kind, query = item
-            self.stats.queries += 1
-            with query:  # the reply is sent when the query is finalised
-                handlers[kind](query)
+    def _admit(self, kind: str, query: zenoh.Query) -> None:
+        """Zenoh callback: queue the query, or answer "busy" at once when its inbox is full."""
+        if self._inboxes[kind].offer(query):
+            return
+        self.stats.busy += 1
+        with query:
+            self._reply_error(kind, query, "busy: too many queries in flight, retry later")
+
+    def _query_once(self) -> None:
+        # Config first: a read or change is never queued behind a flood of solves.
+        query = self._inboxes["config"].get(0.0) if len(self._inboxes["config"]) else None
+        kind = "config"
+        if query is None:
+            kind = "solve"
+            query = self._inboxes["solve"].get(POLL_S)
+        if query is None:
+            return
+        self.stats.queries += 1
+        with query:  # the reply is sent when the query is finalised
+            try:
+                (self._on_solve if kind == "solve" else self._on_config)(query)
+            except Exception as exc:
+                self._reply_error(kind, query, f"internal error: {type(exc).__name__}: {exc}")
+                raise
+
+    def _reply_error(self, kind: str, query: zenoh.Query, error: str) -> None:
+        if kind == "solve":
+            key, data, enc = self.keys.nmpc_solve, SolveReply(ok=False, error=error), SolveReply
+        else:
+            key, enc = self.keys.nmpc_config, ConfigMessage
+            data = ConfigMessage(ok=False, error=error, status=self.status())
+        query.reply(key, encode(data), encoding=encoding(enc))
 
     def _on_solve(self, query: zenoh.Query) -> None:
         try:
@@ -201,7 +285,7 @@ class NmpcService:
         query.reply(self.keys.nmpc_solve, encode(reply), encoding=encoding(SolveReply))
 
     def _solve_once(self, request: SolveRequest) -> SolveReply:
-        with self._lock:
+        with self._oneshot_lock:
             config = self._oneshot.config
             if request.reference is not None:
                 if len(request.reference) != config.N + 1:
@@ -224,7 +308,9 @@ class NmpcService:
             changes = decode(payload, ConfigMessage).changes if payload else {}
             if changes:
                 self._apply(changes)
-            reply = ConfigMessage(config=config_to_dict(self.guidance.config, self._scenario))
+            reply = ConfigMessage(
+                config=config_to_dict(self.guidance.config, self._scenario), status=self.status()
+            )
         except (ContractError, ValueError, TypeError) as exc:
             self.stats.rejected += 1
             log.error("rejected config change: %s", exc)
@@ -232,15 +318,22 @@ class NmpcService:
                 ok=False,
                 error=str(exc),
                 config=config_to_dict(self.guidance.config, self._scenario),
+                status=self.status(),
             )
         query.reply(self.keys.nmpc_config, encode(reply), encoding=encoding(ConfigMessage))
 
     def _apply(self, changes: Mapping[str, Any]) -> None:
         """Validate everything, build the new solvers, then swap: a bad change changes nothing."""
         changes = dict(changes)
+        running = time.monotonic() - self._last_state_at < RUNNING_S
+        unsafe = sorted(UNSAFE_WHILE_RUNNING & set(changes))
+        if running and unsafe:
+            raise ValueError(f"cannot change {unsafe} while a plant is running; stop it first")
+        names = sorted(changes)
         scenario = changes.pop("scenario", self._scenario)
         reference = changes.pop("reference", None)
         config = config_from_dict(self.guidance.config, changes)
+        check_cost(config)
         old = (self._scenario, self._reference)
         self._scenario = scenario
         if reference is not None:
@@ -252,9 +345,9 @@ class NmpcService:
         except ValueError:
             self._scenario, self._reference = old
             raise
-        with self._lock:
+        with self._lock, self._oneshot_lock:
             self.guidance, self._oneshot = guidance, oneshot
-        log.info("controller config updated: %s", sorted(changes))
+        log.info("controller config updated: %s", describe_change(names, self._reference))
 
 
 def to_command(cmd: GuidanceCommand, seq: int, t: float) -> Command:
@@ -303,6 +396,27 @@ def plant_states(vehicle: VehicleParams, model: str, z: np.ndarray) -> np.ndarra
     return x
 
 
+def check_cost(config: NmpcConfig) -> None:
+    """Refuse a configuration whose solver or reference would cost unbounded memory or time."""
+    low, high = TS_RANGE
+    if not low <= config.Ts <= high:
+        raise ValueError(f"config 'Ts' must be in [{low}, {high}] s, got {config.Ts}")
+    if config.N > MAX_N:
+        raise ValueError(f"config 'N' must be at most {MAX_N}, got {config.N}")
+    if config.N * config.Ts > MAX_HORIZON_S:
+        raise ValueError(
+            f"config horizon N*Ts = {config.N * config.Ts:g} s exceeds {MAX_HORIZON_S:g} s"
+        )
+
+
+def describe_change(names: list[str], reference: np.ndarray | None) -> str:
+    """The log line's list of changed options; a new reference also says its size."""
+    shown = [n for n in names if n != "reference"]
+    if "reference" in names and reference is not None:
+        shown.append(f"reference ({len(reference)} rows)")
+    return ", ".join(shown) if shown else "nothing"
+
+
 def config_to_dict(config: NmpcConfig, scenario: str) -> dict[str, Any]:
     out = dataclasses.asdict(config)
     out["scenario"] = scenario
@@ -316,7 +430,10 @@ def config_from_dict(base: NmpcConfig, changes: Mapping[str, Any]) -> NmpcConfig
         if name == "vehicle":
             if not isinstance(value, Mapping):
                 raise ValueError("config 'vehicle' must be an object of lengths")
-            converted[name] = dataclasses.replace(base.vehicle, **value)
+            try:
+                converted[name] = dataclasses.replace(base.vehicle, **value)
+            except TypeError as exc:  # an unknown length name
+                raise ValueError(f"config 'vehicle': {exc}") from None
         elif name in ("Q", "P", "R"):
             if not isinstance(value, list | tuple):
                 raise ValueError(f"config {name!r} must be a list of weights")
@@ -327,7 +444,8 @@ def config_from_dict(base: NmpcConfig, changes: Mapping[str, Any]) -> NmpcConfig
 
 
 def _reference_rows(value: Any) -> np.ndarray:
-    rows = np.asarray(value, dtype=float)
+    # The contract's reader: numbers only ("1.5" and true are no coordinates), rows of 6.
+    rows = np.array(fields.matrix(value, "reference", 6, max_rows=MAX_REFERENCE_ROWS), dtype=float)
     if rows.ndim != 2 or rows.shape[1] != 6 or len(rows) < 2 or not np.all(np.isfinite(rows)):
         raise ValueError("config 'reference' must be a list of at least 2 rows of 6 finite numbers")
     return rows
