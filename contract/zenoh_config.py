@@ -54,3 +54,20 @@ def _port(port: int) -> int:
     if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
         raise ContractError(f"port must be an integer in 1..65535, got {port!r}")
     return port
+
+
+def with_auth(
+    config_json: str, user: str, password: str, dictionary_file: str | None = None
+) -> str:
+    """The JSON config with Zenoh user/password authentication: the session presents
+    user/password on links it opens and, with a dictionary file, checks the links it accepts
+    (a peer without a valid pair is refused at the transport, before any message)."""
+    for name, value in (("user", user), ("password", password)):
+        if not isinstance(value, str) or not value or ":" in value or "\n" in value:
+            raise ContractError(f"zenoh {name} must be a non-empty string without ':'")
+    config = json.loads(config_json)
+    usrpwd: dict[str, str] = {"user": user, "password": password}
+    if dictionary_file is not None:
+        usrpwd["dictionary_file"] = dictionary_file
+    config.setdefault("transport", {}).setdefault("auth", {})["usrpwd"] = usrpwd
+    return json.dumps(config)

@@ -19,15 +19,18 @@ from controller.service import NmpcService
 from gateway.bridge import Gateway, GatewayConfig
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
+from sil.credentials import RunCredentials
 
 log = logging.getLogger("tractor_sil.components")
 BusWrapper = Callable[[can.BusABC], can.BusABC]
 
 
-def mesh(ports: dict[str, int], name: str) -> str:
-    """Each session listens on its port and connects to the sessions listed before it."""
+def mesh(ports: dict[str, int], name: str, credentials: RunCredentials | None = None) -> str:
+    """Each session listens on its port and connects to the sessions listed before it; with
+    credentials, it authenticates as `name` and admits only the run's own components."""
     names = list(ports)
-    return loopback(ports[name], [ports[n] for n in names[: names.index(name)]])
+    config = loopback(ports[name], [ports[n] for n in names[: names.index(name)]])
+    return config if credentials is None else credentials.secure(config, name)
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,7 @@ class ComponentSpec:
     bus: BusConfig
     ports: dict[str, int]
     wrap_gateway_bus: BusWrapper | None = None  # inline only: e.g. a fault-injecting bus
+    credentials: RunCredentials | None = None  # per-run Zenoh user/password of each component
 
 
 class Components:
@@ -68,7 +72,7 @@ class Components:
         if s.layout == "processes":
             self._spawn("controller", self._controller_argv())
             return
-        self._controller_session = open_session(mesh(s.ports, "controller"))
+        self._controller_session = open_session(mesh(s.ports, "controller", s.credentials))
         self._service = NmpcService(
             self._controller_session, s.nmpc, keys=s.keys, scenario=s.scenario
         ).start()
@@ -95,7 +99,10 @@ class Components:
         bus = open_bus(s.bus, [CanCodec().state.frame_id])
         self._gateway_bus = s.wrap_gateway_bus(bus) if s.wrap_gateway_bus else bus
         config = GatewayConfig(
-            keys=s.keys, zenoh_config=mesh(s.ports, "gateway"), bus=s.bus, clock=s.mode
+            keys=s.keys,
+            zenoh_config=mesh(s.ports, "gateway", s.credentials),
+            bus=s.bus,
+            clock=s.mode,
         )
         self.gateway = Gateway(config, bus=self._gateway_bus)
         self.gateway.start()
@@ -128,6 +135,8 @@ class Components:
         argv = [sys.executable, "-m", "sil.cli", name, "--listen", str(s.ports[name])]
         for other in names[: names.index(name)]:
             argv += ["--connect", str(s.ports[other])]
+        if s.credentials is not None:  # the path only: the secrets stay in the 0600 file
+            argv += ["--auth-file", str(s.credentials.dictionary), "--zenoh-user", name]
         return [*argv, "--prefix", s.keys.prefix, "--vehicle-id", s.keys.vehicle_id]
 
     def _controller_argv(self) -> list[str]:

@@ -33,6 +33,8 @@ class ZenohRecorder:
         self.commands: dict[int, Command] = {}
         self.samples = 0
         self.undecodable = 0
+        self.duplicates = 0  # commands for a seq already recorded (kept out of the metrics)
+        self.failures = 0  # samples whose recording raised (logged with traceback)
         self.error: OSError | None = None  # the first write failure (e.g. disk full)
         self._box: Mailbox[tuple[str, bytes, float]] = Mailbox(100_000)
         self._stop = threading.Event()
@@ -53,6 +55,9 @@ class ZenohRecorder:
                     self.error = self.error or exc
                     self.mcap.abandon(exc)
                     log.error("recording to %s failed: %s", self.mcap.path, exc)
+                except Exception:  # a bug for one sample must not end the recording
+                    self.failures += 1
+                    log.exception("recording a sample on %s failed; going on", key)
 
     def _record(self, key: str, payload: bytes, t: float) -> None:
         self.samples += 1
@@ -65,6 +70,11 @@ class ZenohRecorder:
                 command = decode(payload, Command)
             except ContractError:
                 self.undecodable += 1
+                return
+            # The first command for a seq is the one recorded: a duplicate or forged one later
+            # never overwrites it (it still is in the MCAP, and counted).
+            if command.seq in self.commands:
+                self.duplicates += 1
                 return
             self.commands[command.seq] = command
 

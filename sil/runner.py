@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Literal
 
+import can
 import numpy as np
 
 from can_tcp import CanHub
@@ -32,6 +33,7 @@ from controller.reference import ReferencePath, scenario_reference
 from gateway.bus import BusConfig
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
+from sil.credentials import RunCredentials
 from sil.fmu_plant import FmuError
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
@@ -115,9 +117,10 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     keys = KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
     ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))
     with ExitStack() as stack:
+        credentials = _credentials(stack, config)
         bus = _bus(stack, config)
         mcap = stack.enter_context(McapLog(out / "run.mcap"))
-        plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, reference))
+        plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, reference, credentials))
         recorder = ZenohRecorder(
             plant.session, keys, mcap, lambda: plant.plant.time
         )  # the plant's session sees all
@@ -136,6 +139,7 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
             bus,
             ports,
             wrap_gateway_bus=hooks.wrap_gateway_bus,
+            credentials=credentials,
         )
         components = Components(spec)
         stack.callback(components.close)
@@ -148,6 +152,7 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     if loop.exit_reason == "completed" and (error := _output_error(context)):
         loop.exit_reason = f"output_error: {error}"  # failed while the files were closed
     metrics = _metrics(loop, reference, recorder.commands, plant, gateway_counts, can_log.frames)
+    metrics["link"]["duplicate_commands"] = recorder.duplicates
     try:
         _write(out, loop, reference, recorder.commands, metrics, config)
     except OSError as exc:
@@ -191,6 +196,16 @@ def prepare_output_dir(out: Path) -> Path:
 
 
 # -- components -------------------------------------------------------------------------------
+def _credentials(stack: ExitStack, config: RunConfig) -> RunCredentials | None:
+    """Fresh Zenoh credentials for a run whose components all start here; none for the plant
+    alone (`tractor-sil plant` authenticates with its own --auth-file, if any)."""
+    if config.layout == "external":
+        return None
+    credentials = RunCredentials.create()
+    stack.callback(credentials.remove)
+    return credentials
+
+
 @contextmanager
 def _plant(
     config: RunConfig,
@@ -199,11 +214,12 @@ def _plant(
     ports: dict[str, int],
     nmpc: NmpcConfig,
     reference: ReferencePath,
+    credentials: RunCredentials | None,
 ) -> Iterator[PlantNode]:
     x0 = start_state(nmpc, reference)
     node_config = PlantNodeConfig(
         keys=keys,
-        zenoh_config=config.plant_zenoh or mesh(ports, "plant"),
+        zenoh_config=config.plant_zenoh or mesh(ports, "plant", credentials),
         allow_remote=config.allow_remote,
         bus=bus,
         mode=config.mode,
@@ -296,9 +312,17 @@ def _run_loop(
         )
     except KeyboardInterrupt:
         loop.exit_reason = "interrupted"
+    except can.CanError as exc:  # e.g. the CAN hub went away mid-run
+        loop.exit_reason = f"can_error: {' '.join(str(exc).split())}"
+        log.error("CAN failed at step %d: %s (outputs so far are kept)", len(loop.records), exc)
+    except Exception as exc:  # a bug mid-run: the steps so far are still written
+        loop.exit_reason = f"error: {type(exc).__name__}: {exc}"
+        log.exception("the run failed at step %d (outputs so far are kept)", len(loop.records))
     finally:
         loop.wall_s = time.perf_counter() - start
         progress.close()
+    if loop.exit_reason == "completed" and loop.records and not engaged_once:
+        loop.exit_reason = "never_engaged"  # the ECU never drove the vehicle: no success
     return loop
 
 
@@ -347,9 +371,14 @@ def _metrics(
     trailer = np.array([r.x_true[:2] for r in loop.records])
     solve_ms = np.array([commands[r.seq].solve_ms for r in loop.records if r.seq in commands])
     failures = sum(1 for c in commands.values() if c.mode != "track")
-    metrics = compute_metrics(
-        reference, time_, trailer, solve_ms, failures, steps=len(loop.records)
-    )
+    try:
+        metrics = compute_metrics(
+            reference, time_, trailer, solve_ms, failures, steps=len(loop.records)
+        )
+    except Exception as exc:  # any metrics error: the run's other outputs are still written
+        log.exception("computing the metrics failed")
+        loop.exit_reason = f"metrics_error: {type(exc).__name__}: {exc}"
+        metrics = {"timing": {}, "error": f"{type(exc).__name__}: {exc}"}
     sim_s = len(loop.records) * plant.config.Ts
     metrics["timing"]["realtime_factor"] = sim_s / loop.wall_s if loop.wall_s > 0 else None
     metrics["timing"]["wall_s"] = loop.wall_s

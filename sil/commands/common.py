@@ -10,10 +10,14 @@ import time
 from pathlib import Path
 
 from contract import KeySpace, loopback
-from contract.zenoh_config import ZenohEndpoints
+from contract.errors import ContractError
+from contract.zenoh_config import ZenohEndpoints, with_auth
+from sil.credentials import password_from
 
 
-def add_zenoh_arguments(parser: argparse.ArgumentParser, default_listen: int | None) -> None:
+def add_zenoh_arguments(
+    parser: argparse.ArgumentParser, default_listen: int | None, user: str | None = None
+) -> None:
     group = parser.add_argument_group("zenoh (loopback peers by default; multicast is always off)")
     group.add_argument(
         "--zenoh-config", type=Path, help="JSON5 zenoh config file (overrides ports)"
@@ -29,6 +33,14 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser, default_listen: int | N
         "--allow-remote",
         action="store_true",
         help="allow endpoints off loopback (field links between machines)",
+    )
+    group.add_argument(
+        "--auth-file",
+        type=Path,
+        help="user:password dictionary: authenticate as --zenoh-user and accept only its users",
+    )
+    group.add_argument(
+        "--zenoh-user", default=user, help=f"user name in --auth-file (default {user})"
     )
     group.add_argument("--prefix", default="tractor", help="key prefix (default tractor)")
     group.add_argument("--vehicle-id", default="sil", help="vehicle id in the keys (default sil)")
@@ -50,26 +62,54 @@ def output_dir(args: argparse.Namespace, label: str) -> Path:
 
 def zenoh_config_text(args: argparse.Namespace) -> str | Path:
     """The config to open the session with: a file, a router client, or loopback peers."""
+    auth_file = getattr(args, "auth_file", None)
     if args.zenoh_config is not None:
+        if auth_file is not None:
+            raise ContractError(
+                "--auth-file goes with --listen/--router; in --zenoh-config FILE "
+                "set transport/auth/usrpwd yourself"
+            )
         return args.zenoh_config
     if args.router:
-        return ZenohEndpoints(mode="client", connect=[args.router]).to_json5()
-    return loopback(args.listen, args.connect)
+        text = ZenohEndpoints(mode="client", connect=[args.router]).to_json5()
+    else:
+        text = loopback(args.listen, args.connect)
+    if auth_file is None:
+        return text
+    if not args.zenoh_user:
+        raise ContractError("--auth-file needs --zenoh-user")
+    secret = password_from(auth_file, args.zenoh_user)
+    return with_auth(text, args.zenoh_user, secret, str(auth_file))
 
 
 def key_space(args: argparse.Namespace) -> KeySpace:
     return KeySpace(prefix=args.prefix, vehicle_id=args.vehicle_id)
 
 
-def wait_for_interrupt() -> None:
-    """Block until Ctrl-C or SIGTERM, so a component shuts down cleanly on either."""
+def wait_for_interrupt(failed: threading.Event | None = None) -> None:
+    """Block until Ctrl-C or SIGTERM (or `failed` is set), so a component shuts down cleanly."""
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
     try:
-        while not done.wait(0.5):
+        while not done.wait(0.5) and not (failed is not None and failed.is_set()):
             pass
     except KeyboardInterrupt:
         pass
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception as one line for the terminal (zenoh and python-can errors span several)."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 300 else text[:297] + "..."
+
+
+def sigterm_as_interrupt() -> None:
+    """SIGTERM ends a run like Ctrl-C: the loop stops and every output is written."""
+
+    def interrupt(*_: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupt)
 
 
 def setup_logging(verbose: bool) -> None:

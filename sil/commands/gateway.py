@@ -6,6 +6,7 @@ import argparse
 import sys
 
 import can
+import zenoh
 
 from contract import ContractError
 from gateway.bridge import Gateway, GatewayConfig
@@ -14,6 +15,7 @@ from gateway.core import MAX_COMMAND_TIMEOUT_S, CoreConfig
 from sil.commands.common import (
     add_zenoh_arguments,
     key_space,
+    one_line,
     setup_logging,
     wait_for_interrupt,
     zenoh_config_text,
@@ -39,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         f"{MAX_COMMAND_TIMEOUT_S:g} s)",
     )
     parser.add_argument("-v", "--verbose", action="store_true")
-    add_zenoh_arguments(parser, default_listen=DEFAULT_PORT)
+    add_zenoh_arguments(parser, default_listen=DEFAULT_PORT, user="gateway")
     parser.set_defaults(func=run)
 
 
@@ -56,8 +58,8 @@ def run(args: argparse.Namespace) -> int:
         )
         gateway = Gateway(config)
         gateway.start()
-    except (ContractError, ValueError, can.CanError) as exc:
-        print(f"tractor-sil gateway: {exc}", file=sys.stderr)
+    except (ContractError, ValueError, can.CanError, zenoh.ZError) as exc:
+        print(f"tractor-sil gateway: {one_line(exc)}", file=sys.stderr)
         return 2
     try:
         print(

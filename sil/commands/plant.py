@@ -7,14 +7,19 @@ import argparse
 import json
 import sys
 
+import can
+import zenoh
+
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS
 from controller.reference import SCENARIOS
 from sil.commands.common import (
     add_output_arguments,
     add_zenoh_arguments,
+    one_line,
     output_dir,
     setup_logging,
+    sigterm_as_interrupt,
     zenoh_config_text,
 )
 from sil.runner import RunConfig, RunError, run_sil
@@ -39,12 +44,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--can-channel", default="vcan0", help="CAN channel shared with the gateway")
     p.add_argument("--deadline", type=float, default=2.0, help="lockstep: s to wait per command")
     add_output_arguments(p)
-    add_zenoh_arguments(p, default_listen=DEFAULT_PORT)
+    add_zenoh_arguments(p, default_listen=DEFAULT_PORT, user="plant")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
+    try:
+        plant_zenoh = zenoh_config_text(args)
+    except ContractError as exc:
+        print(f"tractor-sil plant: {exc}", file=sys.stderr)
+        return 2
     config = RunConfig(
         out=output_dir(args, "plant"),
         scenario=args.scenario,
@@ -57,14 +67,16 @@ def run(args: argparse.Namespace) -> int:
         deadline_s=args.deadline,
         vehicle_id=args.vehicle_id,
         prefix=args.prefix,
-        plant_zenoh=zenoh_config_text(args),
+        plant_zenoh=plant_zenoh,
         allow_remote=args.allow_remote,
         progress=not args.no_progress,
     )
+    sigterm_as_interrupt()
     try:
         result = run_sil(config)
-    except (RunError, ContractError, ValueError, OSError) as exc:
-        print(f"tractor-sil plant: {exc}", file=sys.stderr)
+    except (RunError, ContractError, ValueError, OSError, can.CanError, zenoh.ZError) as exc:
+        # e.g. CanInitializationError: the CAN hub is not up yet; ZError: a busy port
+        print(f"tractor-sil plant: {one_line(exc)}", file=sys.stderr)
         return 2
     print(json.dumps({"out": str(result.out), "exit": result.metrics["exit"]}))
     return 0 if result.exit_reason == "completed" else 1

@@ -6,10 +6,19 @@ import argparse
 import json
 import sys
 
+import can
+import zenoh
+
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
 from controller.reference import SCENARIOS
-from sil.commands.common import add_output_arguments, output_dir, setup_logging
+from sil.commands.common import (
+    add_output_arguments,
+    one_line,
+    output_dir,
+    setup_logging,
+    sigterm_as_interrupt,
+)
 from sil.report import write_report
 from sil.runner import RunConfig, RunError, run_sil
 
@@ -65,13 +74,17 @@ def run(args: argparse.Namespace) -> int:
         noise_std=(args.noise[0],) * 2 + (args.noise[1],) * 4,
         latency_steps=args.latency_steps,
     )
+    sigterm_as_interrupt()
     try:
         result = run_sil(config)
-    except (RunError, ContractError, ValueError, OSError) as exc:
-        print(f"tractor-sil run: {exc}", file=sys.stderr)
+    except (RunError, ContractError, ValueError, OSError, can.CanError, zenoh.ZError) as exc:
+        print(f"tractor-sil run: {one_line(exc)}", file=sys.stderr)
         return 2
-    report = write_report(result.out, result.metrics, config)
-    print(report.read_text())
+    try:
+        report = write_report(result.out, result.metrics, config)
+        print(report.read_text())
+    except Exception as exc:  # a run that went badly may lack what the report shows
+        print(f"tractor-sil run: no report: {one_line(exc)}", file=sys.stderr)
     print(f"outputs in {result.out.resolve()}")
     print(json.dumps({"exit": result.metrics["exit"]}))
     return 0 if result.exit_reason == "completed" else 1

@@ -139,6 +139,7 @@ def test_a_handler_bug_is_logged_with_traceback_and_the_worker_goes_on(
     assert _alive(client)
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
 def test_a_worker_that_ends_withdraws_the_token_and_flags_failure(sessions, service) -> None:
     _, client = sessions
     publisher = client.declare_publisher(KEYS.plant_state)
