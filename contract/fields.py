@@ -126,4 +126,6 @@ def _kind(value: Any) -> str:
 
 def _digits(value: int) -> int:
     # bit_length avoids str(), which itself fails beyond Python's 4300-digit limit.
-    return max(1, int(abs(value).bit_length() * math.log10(2)) + 1)
+    magnitude = abs(value)
+    digits = max(1, int(magnitude.bit_length() * math.log10(2)) + 1)
+    return digits - 1 if digits > 1 and magnitude < 10 ** (digits - 1) else digits

@@ -82,6 +82,7 @@ class Gateway:
         self._declared: list[Any] = []
         self._t0 = time.monotonic()
         self._sim_now = 0.0
+        self.handler_errors = 0  # events whose handling raised (logged with traceback)
         self._pending: _Event | None = None
         self._acked_seq: int | None = None
 
@@ -197,10 +198,14 @@ class Gateway:
             if event is not None and event.kind == "stop":
                 self._send(self.core.shutdown(self._now()))
                 return
-            if self._realtime and self._wall() >= next_cycle:
-                next_cycle = self._on_cycle(next_cycle, cycle)
-            if event is not None:
-                self._handle(event)
+            try:
+                if self._realtime and self._wall() >= next_cycle:
+                    next_cycle = self._on_cycle(next_cycle, cycle)
+                if event is not None:
+                    self._handle(event)
+            except Exception:  # a bug for one event must not stop the CAN side (issue 13)
+                self.handler_errors += 1
+                log.exception("gateway: handling %s failed; going on", event and event.kind)
 
     def _on_cycle(self, scheduled: float, cycle: float) -> float:
         now = self._wall()

@@ -33,6 +33,8 @@ ROWS: dict[str, RowMaker] = {
     "output-disk-too-small": rows_disk.output_disk_too_small,
     "output-disk-full": rows_disk.output_disk_full,
     "access-control": access_control_row,
+    "zenoh-giant-numbers": rows_components.giant_numbers,
+    "zenoh-strangers": rows_components.strangers,
 }
 
 

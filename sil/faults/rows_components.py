@@ -13,6 +13,11 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import zenoh
+
+from contract import Command, ConfigMessage, PlantState, decode, encode, loopback
+from contract.zenoh_config import with_auth
+from contract.zenoh_session import open_session
 from sil.faults.common import (
     TS,
     V_F_DECEL,
@@ -193,4 +198,151 @@ def gateway_restarted(out: Path, kill_step: int = 60) -> Row:
         hooks.close()
     row = _restart_row(hooks, result.exit_reason, result.metrics, "gateway")
     row.passed = row.passed and row.observed["ecu_exit_code"] == "can_timeout"
+    return row
+
+
+# -- hostile Zenoh input (issue 13) -------------------------------------------------------------
+GIANT = "9" * 400  # no double holds it (OverflowError in float())
+VAST = "9" * 5000  # beyond Python's int digit limit (ValueError while parsing)
+
+
+class GiantNumberHooks(Hooks):
+    """At step `at`, an insider (the run's own credentials) publishes a command and states whose
+    numbers no reader can hold, and sends such a config change; every worker must go on."""
+
+    def __init__(self, at: int) -> None:
+        super().__init__()
+        self.at = at
+        self.config_errors: list[str] = []
+
+    def step(self, k: int, context: RunContext, record: StepRecord) -> bool:
+        if k != self.at:
+            return True
+        credentials = context.components.spec.credentials
+        assert credentials is not None, "an embedded run has per-run credentials"
+        ports = list(context.components.spec.ports.values())
+        keys = context.keys
+        for user, key, payload in (
+            ("controller", keys.nmpc_cmd, _command_with(k + 1, GIANT)),
+            ("plant", keys.plant_state, _state_with(k + 1, GIANT)),
+            ("plant", keys.plant_state, _state_with(k + 1, VAST)),
+        ):
+            with open_session(credentials.secure(loopback(None, ports), user)) as session:
+                _wait_peers(session)
+                session.put(key, payload)
+                if user == "plant":
+                    change = b'{"type":"config","version":1,"changes":{"Ts":%s}}' % GIANT.encode()
+                    for reply in session.get(keys.nmpc_config, payload=change, timeout=10.0):
+                        if reply.ok is not None:
+                            self.config_errors.append(
+                                decode(reply.ok.payload.to_bytes(), ConfigMessage).error
+                            )
+        return True
+
+
+def _command_with(seq: int, digits: str) -> bytes:
+    text = encode(Command(seq=seq, t=seq * TS, u=(0.5, 0.0, 0.0))).decode()
+    return text.replace('"v_f":0.5', f'"v_f":{digits}').encode()
+
+
+def _state_with(seq: int, digits: str) -> bytes:
+    text = encode(PlantState(seq=seq, t=seq * TS, x=(0.0,) * 6)).decode()
+    return text.replace('"x_t":0.0', f'"x_t":{digits}').encode()
+
+
+def _wait_peers(session: zenoh.Session) -> None:
+    wait_until(lambda: len(list(session.info.peers_zid())) >= 3, 10.0)
+
+
+def giant_numbers(out: Path, steps: int = 60, at: int = 15) -> Row:
+    """One command and two states with giant integers mid-run: the run completes engaged, every
+    later state is answered, no worker died (issue 13: they killed the gateway core, the
+    recorder and the controller's state worker)."""
+    hooks = GiantNumberHooks(at)
+    result = run(out, hooks, steps=steps)
+    link = result.metrics["link"]
+    last = hooks.records[-1].applied if hooks.records else None
+    row = Row(
+        "a command and plant states with 400/5000-digit integers, and such a config change",
+        "rejected with a reason; the run completes engaged, no command missing after it",
+        {
+            "exit_reason": result.exit_reason,
+            "ecu_state": last.state if last else None,
+            "commands_missing": link["commands_missing"],
+            "config_errors": hooks.config_errors,
+        },
+    )
+    row.passed = (
+        result.exit_reason == "completed"
+        and row.observed["ecu_state"] == "engaged"
+        and link["commands_missing"] == 0
+        and len(hooks.config_errors) == 2
+        and all("too large" in error for error in hooks.config_errors)
+    )
+    return row
+
+
+class StrangerHooks(Hooks):
+    """Sessions without the run's credentials (none, or a guessed password) connect to every
+    port of the run and, each step, publish forged commands and far-off states; twice they send
+    a config change with a 2-row reference."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.sessions: list[zenoh.Session] = []
+        self.peers = 0
+        self.replies = 0
+
+    def on_start(self, context: RunContext) -> None:
+        super().on_start(context)
+        ports = list(context.components.spec.ports.values())
+        guessed = with_auth(loopback(None, ports), "controller", "controller-sil-only")
+        self.sessions = [open_session(loopback(None, ports)), open_session(guessed)]
+
+    def step(self, k: int, context: RunContext, record: StepRecord) -> bool:
+        keys = context.keys
+        forged = Command(seq=k + 1, t=(k + 1) * TS, u=(1.7, 0.2, -0.2), solver_status="forged")
+        far = PlantState(seq=k + 1, t=1e8, x=(500.0, 500.0, 0.0, 0.0, 0.0, 0.0))
+        for session in self.sessions:
+            session.put(keys.nmpc_cmd, encode(forged))
+            session.put(keys.plant_state, encode(far))
+            self.peers = max(self.peers, len(list(session.info.peers_zid())))
+            if k in (10, 30):
+                change = encode(ConfigMessage(changes={"reference": [[0.0] * 6, [1.0] * 6]}))
+                replies = session.get(keys.nmpc_config, payload=change, timeout=1.0)
+                self.replies += sum(1 for r in replies if r.ok is not None)
+        return True
+
+    def close(self) -> None:
+        for session in self.sessions:
+            session.close()
+
+
+def strangers(out: Path, steps: int = 60) -> Row:
+    hooks = StrangerHooks()
+    try:
+        result = run(out, hooks, steps=steps)
+    finally:
+        hooks.close()
+    omega = max(
+        (abs(w) for r in hooks.records for w in (r.applied.omega1, r.applied.omega2)), default=0.0
+    )
+    row = Row(
+        "strangers on the run's loopback ports publish forged commands/states, query config",
+        "refused at the transport (per-run credentials): no peer, no reply, no effect",
+        {
+            "exit_reason": result.exit_reason,
+            "stranger_peers": hooks.peers,
+            "stranger_replies": hooks.replies,
+            "duplicate_commands": result.metrics["link"]["duplicate_commands"],
+            "max_abs_omega": rounded(omega),
+        },
+    )
+    row.passed = (
+        result.exit_reason == "completed"
+        and hooks.peers == 0
+        and hooks.replies == 0
+        and row.observed["duplicate_commands"] == 0
+        and omega < 0.05  # the forged 0.2 rad/s never applied
+    )
     return row

@@ -165,8 +165,10 @@ def test_unknown_top_level_field_is_rejected(message: Any) -> None:
 
 def test_field_readers_name_the_kind_not_the_value() -> None:
     # A refused giant must not be printed in full (str() of it may itself fail).
-    with pytest.raises(ContractError, match="too large for a number") as err:
+    with pytest.raises(ContractError, match=r"too large for a number \(401 digits\)") as err:
         finite(10**400, "x")
+    with pytest.raises(ContractError, match=r"\(400 digits\)"):
+        finite(10**400 - 1, "x")
     assert len(str(err.value)) < 120
     with pytest.raises(ContractError, match="outside") as err:
         integer(10**5000, "seq")
