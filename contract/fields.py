@@ -11,17 +11,22 @@ from contract.errors import ContractError
 MAX_SEQ = 2**53  # exact in a JSON number (IEEE double)
 
 
-def require(obj: Mapping[str, Any], name: str) -> Any:
-    if name not in obj:
+def require(obj: Mapping[str, Any], name: str, key: str | None = None) -> Any:
+    """obj[key] (default: obj[name]); a missing key is reported under its full `name`."""
+    key = name if key is None else key
+    if key not in obj:
         raise ContractError(f"missing field {name!r}")
-    return obj[name]
+    return obj[key]
 
 
 def finite(value: Any, name: str, *, low: float = -math.inf, high: float = math.inf) -> float:
     # bool is an int in Python, but `true` is no number in a payload.
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ContractError(f"field {name!r} must be a number, got {type(value).__name__}")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond any double
+        raise ContractError(f"field {name!r} must be finite, got an integer too large") from None
     if not math.isfinite(number):
         raise ContractError(f"field {name!r} must be finite, got {value!r}")
     if not low <= number <= high:
@@ -58,7 +63,7 @@ def named_vector(value: Any, name: str, names: Sequence[str]) -> tuple[float, ..
     extra = set(value) - set(names)
     if extra:
         raise ContractError(f"field {name!r} has unknown keys {sorted(extra)}")
-    return tuple(finite(require(value, k), f"{name}.{k}") for k in names)
+    return tuple(finite(require(value, f"{name}.{k}", k), f"{name}.{k}") for k in names)
 
 
 def matrix(

@@ -139,7 +139,10 @@ class Plan:
         states = f.matrix(f.require(obj, "states"), "states", len(STATE_NAMES))
         inputs = f.matrix(f.require(obj, "inputs"), "inputs", len(INPUT_NAMES))
         if len(states) != len(inputs) + 1:
-            raise f.ContractError("a plan needs exactly one more state row than input rows")
+            raise f.ContractError(
+                "a plan needs exactly one more state row than input rows, got "
+                f"{len(states)} 'states' and {len(inputs)} 'inputs'"
+            )
         return cls(
             seq=f.integer(f.require(obj, "seq"), "seq"),
             t=_time(obj),

@@ -79,7 +79,7 @@ def _payload(**changes: object) -> bytes:
         (_payload(seq=-1), "outside"),
         (_payload(seq=1.5), "must be an integer"),
         (_payload(t=True), "must be a number"),
-        (_payload(u={"v_f": 1.0, "omega1": 0.0}), "missing field 'omega2'"),
+        (_payload(u={"v_f": 1.0, "omega1": 0.0}), "missing field 'u.omega2'"),
         (_payload(u={"v_f": 1.0, "omega1": 0.0, "omega2": 0.0, "x": 1}), "unknown keys"),
         (_payload(u={"v_f": 1e308 * 10, "omega1": 0.0, "omega2": 0.0}), "non-finite"),
         (_payload(u={"v_f": 5e3, "omega1": 0.0, "omega2": 0.0}), "out of range"),

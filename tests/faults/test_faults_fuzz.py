@@ -5,13 +5,17 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
+from collections import Counter
 
 import can
 import json_strategies
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
+from near_valid import near_valid
 
-from contract import Command, ContractError, GatewayAck, decode
+from contract import Command, ContractError, GatewayAck, decode, encode
+from gateway.codec import CanCodec
 from gateway.core import GatewayCore
 from gateway.frames import ArticulatedCmd
 
@@ -59,25 +63,79 @@ def test_gateway_core_reads_any_frame(
     core.on_frame(0.0, msg)  # must not raise
 
 
-@settings(max_examples=200, deadline=None)
-@given(
-    st.lists(st.binary(max_size=80) | json_values.map(lambda v: json.dumps(v).encode()), max_size=8)
-)
-def test_garbage_commands_never_put_an_engaged_frame_on_the_bus(payloads: list[bytes]) -> None:
-    """What the bridge does with nmpc/cmd payloads: decode or drop; only a decoded, valid
-    command can make the gateway send an engaged frame, and only with finite values."""
+def _feed(payloads: list[bytes], outcomes: Counter[str]) -> None:
+    """What the bridge does with nmpc/cmd payloads: decode or drop; only a decoded, valid, fresh
+    command can make the gateway send an engaged frame, and then with exactly its values."""
     core = GatewayCore()
     core.set_alive(0.0, True)
     for i, payload in enumerate(payloads):
+        now = 0.1 * i
         try:
             command = decode(payload, Command)
         except ContractError:
-            emission = core.on_tick(0.1 * i)  # nothing decoded: the stream only ages
-            accepted = False
+            emission = core.on_tick(now)  # nothing decoded: the stream only ages
+            accepted = None
+            outcomes["undecodable"] += 1
         else:
-            emission = core.on_command(0.1 * i, command, lockstep=True)
-            accepted = core.watch.latest is command
+            emission = core.on_command(now, command, lockstep=True)
+            accepted = command if core.watch.latest is command else None
+            outcomes["decoded, accepted" if accepted else "decoded, refused"] += 1
         for msg in emission.messages:
             frame = core.codec.decode(msg)
             if isinstance(frame, ArticulatedCmd) and frame.mode == "engaged":
-                assert accepted
+                assert accepted is not None, (payload, frame)
+                assert all(math.isfinite(v) for v in (frame.v_f, frame.omega1, frame.omega2))
+                _assert_carries(core.codec, frame, accepted)
+                outcomes["engaged frames"] += 1
+
+
+def _assert_carries(codec: CanCodec, frame: ArticulatedCmd, command: Command) -> None:
+    """The engaged frame carries this command's values (as the codec scales and clamps them),
+    not an older command's."""
+    own = codec.decode(codec.encode(ArticulatedCmd("engaged", *command.u)).message)
+    assert (frame.v_f, frame.omega1, frame.omega2) == (own.v_f, own.omega1, own.omega2)
+
+
+def _command_payload(seq: int, u: tuple[float, float, float] = (1.0, 0.05, -0.05)) -> dict:
+    return json.loads(encode(Command(seq, 0.1 * seq, u, "track", "ok", 2.0, 0)))
+
+
+@st.composite
+def command_streams(draw: st.DrawFn) -> list[bytes]:
+    """A stream of near-valid nmpc/cmd payloads (each seq's own valid command, one field
+    perturbed, or left valid; a replayed or a stale command), with plain garbage between them."""
+    out = []
+    for seq in range(draw(st.integers(1, 8))):
+        kinds = ("valid", "perturbed", "perturbed", "garbage", "replayed", "stale")
+        choice = draw(st.sampled_from(kinds))
+        valid = _command_payload(seq)
+        if choice == "valid":
+            out.append(json.dumps(valid).encode())
+        elif choice in ("replayed", "stale"):  # decodes, but is no newer or no longer fresh
+            valid = _command_payload(max(seq - 1, 0)) if choice == "replayed" else valid
+            valid["t"] = max(0.0, 0.1 * seq - (0.0 if choice == "replayed" else 0.5))
+            out.append(json.dumps(valid).encode())
+        elif choice == "perturbed":
+            out.append(draw(near_valid(valid)).text.encode())
+        else:
+            out.append(
+                draw(st.binary(max_size=40) | json_values.map(lambda v: json.dumps(v).encode()))
+            )
+    return out
+
+
+def test_garbage_commands_never_put_an_engaged_frame_on_the_bus() -> None:
+    outcomes: Counter[str] = Counter()
+
+    @settings(max_examples=200, deadline=None, database=None, derandomize=True)
+    @given(command_streams())
+    def one(payloads: list[bytes]) -> None:
+        before = outcomes["engaged frames"]
+        _feed(payloads, outcomes)
+        event("an engaged frame sent" if outcomes["engaged frames"] > before else "only off")
+
+    one()
+    # Every branch reached: refused garbage, refused decoded commands, engaged frames.
+    assert outcomes["undecodable"] >= 100, outcomes
+    assert outcomes["decoded, refused"] >= 5, outcomes
+    assert outcomes["decoded, accepted"] >= 100 and outcomes["engaged frames"] >= 100, outcomes
