@@ -62,7 +62,7 @@ class PlantNodeConfig:
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
         if not (self.Ts > 0 and self.deadline_s > 0):
             raise ValueError("Ts and deadline_s must be > 0")
-        if len(self.noise_std) != 6 or any(not s >= 0 for s in self.noise_std):
+        if len(self.noise_std) != 6 or any(not 0 <= s < float("inf") for s in self.noise_std):
             raise ValueError("noise_std needs 6 finite values >= 0")
         if not isinstance(self.latency_steps, int) or self.latency_steps < 0:
             raise ValueError("latency_steps must be an integer >= 0")

@@ -26,6 +26,7 @@ import numpy as np
 
 from can_tcp import CanHub
 from contract import Command, KeySpace
+from contract.zenoh_session import config_from
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
 from controller.reference import ReferencePath, scenario_reference
@@ -105,12 +106,21 @@ class RunHooks:
 
 def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     hooks = hooks or RunHooks()
-    out = prepare_output_dir(config.out)
+    # Every option is checked before the output folder exists: a refused run writes nothing.
     nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon)
     reference = scenario_reference(config.scenario, nmpc.Ts)
-    steps = config.steps or len(reference) + round(STOP_TAIL_S / nmpc.Ts)
-    if steps < 1:
-        raise RunError(f"steps must be >= 1, got {steps}")
+    default_steps = len(reference) + round(STOP_TAIL_S / nmpc.Ts)
+    steps = default_steps if config.steps is None else config.steps
+    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+        raise RunError(f"steps must be an integer >= 1, got {config.steps!r}")
+    PlantNodeConfig(  # the plant's own checks (noise, latency, deadline), before any file
+        deadline_s=config.deadline_s,
+        noise_std=config.noise_std,
+        latency_steps=config.latency_steps,
+    )
+    if config.plant_zenoh is not None:  # a leaky or unreadable Zenoh config, before any file
+        config_from(config.plant_zenoh, allow_remote=config.allow_remote)
+    out = prepare_output_dir(config.out)
     check_free_space(out, steps)
     keys = KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
     ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))

@@ -7,6 +7,8 @@ import argparse
 import json
 import sys
 
+import can
+
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS
 from controller.reference import SCENARIOS
@@ -63,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     )
     try:
         result = run_sil(config)
-    except (RunError, ContractError, ValueError, OSError) as exc:
+    except (RunError, ContractError, ValueError, OSError, can.CanError) as exc:
         print(f"tractor-sil plant: {exc}", file=sys.stderr)
         return 2
     print(json.dumps({"out": str(result.out), "exit": result.metrics["exit"]}))

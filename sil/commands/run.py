@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 
+import can
+
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
 from controller.reference import SCENARIOS
@@ -67,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     )
     try:
         result = run_sil(config)
-    except (RunError, ContractError, ValueError, OSError) as exc:
+    except (RunError, ContractError, ValueError, OSError, can.CanError) as exc:
         print(f"tractor-sil run: {exc}", file=sys.stderr)
         return 2
     report = write_report(result.out, result.metrics, config)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 
@@ -36,7 +37,8 @@ def test_unsafe_configs_are_refused(text: str, reason: str) -> None:
 
 
 def test_remote_endpoints_need_explicit_consent() -> None:
-    config_from(_with(connect={"endpoints": ["tcp/192.168.1.5:7447"]}), allow_remote=True)
+    config = config_from(_with(connect={"endpoints": ["tcp/192.168.1.5:7447"]}), allow_remote=True)
+    assert json.loads(config.get_json("connect/endpoints")) == ["tcp/192.168.1.5:7447"]
 
 
 def test_missing_file(tmp_path) -> None:
@@ -48,4 +50,14 @@ def test_loopback_session_opens_and_closes(tmp_path) -> None:
     path = tmp_path / "z.json5"
     path.write_text(loopback(None))
     session = open_session(path)
-    session.close()
+    try:  # the session works: it hears its own put
+        received = []
+        session.declare_subscriber("test/echo", lambda s: received.append(s.payload.to_bytes()))
+        deadline = time.monotonic() + 10.0
+        while not received and time.monotonic() < deadline:
+            session.put("test/echo", b"hello")
+            time.sleep(0.05)
+        assert received and received[0] == b"hello"
+    finally:
+        session.close()
+    assert session.is_closed()

@@ -189,18 +189,11 @@ def test_heartbeat_sequence_is_initial_then_0_to_250() -> None:
 
 
 def test_bus_filters_are_exact_29_bit_matches_and_a_missing_socketcan_fails_clearly() -> None:
-    import socket
-
     from gateway.bus import BusConfig, open_bus, receive_filters
 
     assert receive_filters([0x0CFF11F0]) == [
         {"can_id": 0x0CFF11F0, "can_mask": 0x1FFFFFFF | 0x40000000, "extended": True}
     ]
-    if hasattr(socket, "AF_CAN"):
-        try:
-            socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
-            return  # a real CAN stack: covered by tests/socketcan
-        except OSError:
-            pass
-    with pytest.raises(can.CanInitializationError, match="socketcan:vcan0"):
-        open_bus(BusConfig("socketcan", "vcan0"), [0x0CFF11F0])
+    # A channel that exists nowhere: refused clearly with or without a kernel CAN stack.
+    with pytest.raises(can.CanInitializationError, match="socketcan:tsilnone0"):
+        open_bus(BusConfig("socketcan", "tsilnone0"), [0x0CFF11F0])
