@@ -97,7 +97,8 @@ class GatewayProcess:
         self.proc = subprocess.Popen(command, cwd=REPO, stdout=self._log, stderr=self._log)
 
     def log(self) -> str:
-        self._log.flush()
+        if not self._log.closed:  # after stop() the file is closed but complete
+            self._log.flush()
         return self.log_path.read_text()
 
     def check_running(self) -> None:
