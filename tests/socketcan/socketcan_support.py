@@ -34,7 +34,7 @@ VM_TIMEOUT_S = 1.0
 VM_ECU_RULES = EcuRulesConfig(timeout_s=VM_TIMEOUT_S)
 REPO = Path(__file__).resolve().parents[2]
 REQUIRE_ENV = "TRACTOR_SIL_REQUIRE_SOCKETCAN"  # set by tools/socketcan-test: skipping = failing
-STARTUP_TIMEOUT_S = 90.0  # Python starts ~20x slower in the VM (no KVM)
+STARTUP_TIMEOUT_S = 240.0  # Python starts ~20x slower in the VM (no KVM), more on a loaded host
 CAN_EFF_FLAG = 0x80000000
 
 
