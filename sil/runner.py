@@ -106,7 +106,18 @@ class RunHooks:
 
 
 def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
-    hooks = hooks or RunHooks()
+    """Run the loop; a run refused before its first step leaves no folder it created."""
+    fresh = not config.out.exists()
+    started: list[bool] = []
+    try:
+        return _run_sil(config, hooks or RunHooks(), started)
+    except BaseException:
+        if fresh and not started:
+            shutil.rmtree(config.out, ignore_errors=True)
+        raise
+
+
+def _run_sil(config: RunConfig, hooks: RunHooks, started: list[bool]) -> RunResult:
     out = prepare_output_dir(config.out)
     nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon)
     reference = scenario_reference(config.scenario, nmpc.Ts)
@@ -147,6 +158,7 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         _wait_ready(plant, keys)
         context = RunContext(config, keys, plant, components, (recorder, can_log, mcap))
         hooks.on_start(context)
+        started.append(True)
         loop = _run_loop(context, steps, reference, hooks)
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     if loop.exit_reason == "completed" and (error := _output_error(context)):

@@ -78,5 +78,8 @@ def run(args: argparse.Namespace) -> int:
         # e.g. CanInitializationError: the CAN hub is not up yet; ZError: a busy port
         print(f"tractor-sil plant: {one_line(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM before the first step: nothing to keep
+        print("tractor-sil plant: interrupted before the run started", file=sys.stderr)
+        return 130
     print(json.dumps({"out": str(result.out), "exit": result.metrics["exit"]}))
     return 0 if result.exit_reason == "completed" else 1

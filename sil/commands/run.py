@@ -80,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
     except (RunError, ContractError, ValueError, OSError, can.CanError, zenoh.ZError) as exc:
         print(f"tractor-sil run: {one_line(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM before the first step: nothing to keep
+        print("tractor-sil run: interrupted before the run started", file=sys.stderr)
+        return 130
     try:
         report = write_report(result.out, result.metrics, config)
         print(report.read_text())

@@ -130,7 +130,11 @@ class GarbageHooks(CommandLog):
         if k != self.at_step:
             return True
         ports = list(context.components.spec.ports.values())
-        with open_session(loopback(None, ports)) as rogue:
+        # An insider: a stranger without the run's credentials could not join at all.
+        insider = loopback(None, ports)
+        if context.components.spec.credentials is not None:
+            insider = context.components.spec.credentials.secure(insider, "plant")
+        with open_session(insider) as rogue:
             keys = context.keys
             targets = {"plant_state": keys.plant_state, "nmpc_cmd": keys.nmpc_cmd}
             targets["ack"] = keys.gateway_ack
