@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import re
 import time
 from collections.abc import Callable, Iterator
@@ -254,3 +255,23 @@ def test_a_latched_stop_is_cleared_only_by_a_new_run(sessions, service) -> None:
     assert _command_for(commands, 0).mode == "track"
     assert service.stats.new_runs == 1
     _wait(lambda: _alive(client))
+
+
+def test_jit_files_go_to_a_temp_dir_not_the_working_directory(
+    tmp_path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import tempfile
+
+    import casadi as ca
+
+    from controller import fast_qp
+
+    monkeypatch.chdir(tmp_path)
+    x = ca.SX.sym("x")
+    square = fast_qp._compiled(ca.Function("square", [x], [x * x]), jit=True)
+    assert float(square(3.0)) == 9.0
+    assert list(tmp_path.iterdir()) == []  # nothing left where the controller was started
+    directory = fast_qp._jit_directory()
+    assert directory.startswith(tempfile.gettempdir()) and any(
+        name.endswith(".so") for name in os.listdir(directory)
+    )
