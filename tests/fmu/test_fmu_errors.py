@@ -134,7 +134,7 @@ OUT_OF_RANGE_PARAMETERS = [
     ({"tau_v": -1.0}, "tau_v = -1"),
     ({"h_max": 0.0}, "h_max = 0 is out of range [1e-06, 0.1]"),
     ({"h_max": 100.0}, "h_max = 100 is out of range"),
-    ({"beta_max": 3.2}, "beta_max = 3.2 is out of range [0.001, 3.1]"),
+    ({"beta_max": 0.0}, "beta_max = 0 is out of range [0.001, inf]"),
 ]
 # each value in range, together unusable: refused by ExitInitializationMode
 BAD_PARAMETERS = [
