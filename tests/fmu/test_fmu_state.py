@@ -172,7 +172,7 @@ def corruptions(data: bytes, vr: dict[str, int]) -> dict[str, tuple[bytes, str]]
     def real_at(name: str) -> int:
         return time_at + 8 * (1 + vr[name])
 
-    x_t_at, d2_at = real_at("x_t"), real_at("d2")
+    x_t_at, d2_at, h_max_at = real_at("x_t"), real_at("d2"), real_at("h_max")
     flipped = bytearray(data)
     flipped[x_t_at] ^= 0x01  # one bit of x_t, hash left as it was
     return {
@@ -209,6 +209,10 @@ def corruptions(data: bytes, vr: dict[str, int]) -> dict[str, tuple[bytes, str]]
         "bad parameter": (
             resealed(body[:d2_at] + struct.pack("=d", -1.0) + body[d2_at + 8 :]),
             "d2 = -1 is outside its range [0.01, inf]",
+        ),
+        "parameter above its max": (
+            resealed(body[:h_max_at] + struct.pack("=d", 100.0) + body[h_max_at + 8 :]),
+            "h_max = 100 is outside its range [1e-06, 0.1]",
         ),
     }
 
