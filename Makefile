@@ -9,7 +9,7 @@ FMU     := $(FMU_DIR)/ArticulatedTractorTrailer.fmu
 FMU_SRC := $(shell find fmu -type f -not -name '*.md' 2>/dev/null)
 RUN_ARGS ?=
 
-.PHONY: setup fmu test check run bench clean socketcan-test
+.PHONY: setup fmu test check run bench clean socketcan-test mutation
 
 setup: $(STAMP) $(FMU)
 
@@ -41,6 +41,11 @@ run: setup
 
 bench: setup
 	tools/netns-run sh -c 'for b in benchmarks/*.py; do $(PY) $$b || exit 1; done'
+
+# Mutation testing of the safety modules (cosmic-ray; docs/testing.md), one module at a time.
+MUTATION_ARGS ?=
+mutation: setup
+	tools/netns-run $(PY) tools/mutation $(MUTATION_ARGS)
 
 # The SocketCAN tests on a real kernel CAN stack (vcan0), in a small VM where the host has no AF_CAN.
 socketcan-test: setup
