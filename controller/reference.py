@@ -1,4 +1,4 @@
-"""Time-indexed reference paths: the paper's field and a general row-coverage generator.
+"""Time-indexed reference paths: the segment chain, its sampling, and the paper's field.
 
 A path is a chain of segments (straight lines and circular arcs), each with a label ("straight"
 or "turn") and a speed. Sampling it every Ts gives the time-indexed reference the NMPC tracks:
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.model import NX, VehicleParams
+from controller.model import NX
 
 STRAIGHT, TURN = "straight", "turn"
 
@@ -222,194 +222,6 @@ def paper_field(Ts: float = 0.1, v_straight: float = 1.92, v_turn: float = 1.3) 
     return sample_path(segments, Ts)
 
 
-# -- turn feasibility ---------------------------------------------------------------------------
-def min_turn_radius(
-    vehicle: VehicleParams, gamma_max: float, phi_max: float, usable: float = 0.5
-) -> float:
-    """Smallest steady-circle radius of trailer and front axles using `usable` of the angle bounds.
-
-    Steady circle: omega1 = omega2 = 0; the rear block turns about a centre on its axle line.
-    The margin (usable < 1) leaves steering authority for transients and disturbances.
-    """
-    if not 0.0 < usable <= 1.0:
-        raise ValueError(f"usable fraction must be in (0, 1], got {usable}")
-    p = vehicle
-    best = math.inf
-    for gamma in np.linspace(0.0, usable * gamma_max, 61):
-        for phi in np.linspace(0.0, usable * phi_max, 61):
-            if gamma + phi <= 1e-6:
-                continue
-            denom = p.L_r + p.L_f * math.cos(gamma)
-            rear = denom * math.cos(gamma + phi) / math.sin(gamma + phi) + p.L_f * math.sin(gamma)
-            hitch_sq = rear**2 + p.d1**2
-            trailer = math.sqrt(max(hitch_sq - p.d2**2, 0.0))
-            front = math.hypot(denom, p.L_f * math.sin(gamma) - rear)
-            best = min(best, max(trailer, front))
-    return best
-
-
-# -- general coverage generator -----------------------------------------------------------------
-def validate_polygon(polygon: np.ndarray) -> np.ndarray:
-    """A convex, simple, non-degenerate polygon as (M, 2) counter-clockwise vertices."""
-    poly = np.asarray(polygon, dtype=float)
-    if poly.ndim != 2 or poly.shape[1] != 2 or poly.shape[0] < 3:
-        raise ValueError(f"polygon must be (M >= 3, 2) vertices, got shape {poly.shape}")
-    if not np.all(np.isfinite(poly)):
-        raise ValueError("polygon vertices must be finite")
-    edges = np.roll(poly, -1, axis=0) - poly
-    if np.any(np.linalg.norm(edges, axis=1) < 1e-9):
-        raise ValueError("polygon has repeated consecutive vertices")
-    area = 0.5 * float(
-        np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
-    )
-    if abs(area) < 1e-9:
-        raise ValueError("polygon has zero area")
-    if area < 0:
-        poly, edges = poly[::-1].copy(), None
-        edges = np.roll(poly, -1, axis=0) - poly
-    turns = _cross2(edges, np.roll(edges, -1, axis=0))
-    if np.any(turns < -1e-9):
-        raise ValueError("polygon must be convex (non-convex fields are not supported)")
-    winding = np.sum(np.arctan2(turns, np.sum(edges * np.roll(edges, -1, axis=0), axis=1)))
-    if abs(winding - 2 * math.pi) > 1e-6:
-        raise ValueError("polygon is self-intersecting")
-    return poly
-
-
-def _row_interval(poly: np.ndarray, d: np.ndarray, n: np.ndarray, c: float) -> tuple[float, float]:
-    """Along-row extent [a0, a1] of the line n·p = c inside the convex polygon."""
-    hits = []
-    for p0, p1 in zip(poly, np.roll(poly, -1, axis=0), strict=True):
-        c0, c1 = p0 @ n - c, p1 @ n - c
-        if c0 * c1 <= 0 and c0 != c1:
-            hits.append((p0 + (p1 - p0) * c0 / (c0 - c1)) @ d)
-        elif c0 == 0 and c1 == 0:
-            hits += [p0 @ d, p1 @ d]
-    return min(hits), max(hits)
-
-
-def coverage_path(
-    polygon: np.ndarray,
-    working_width: float,
-    *,
-    row_angle: float = 0.0,
-    turn_radius: float | None = None,
-    min_radius: float,
-    v_straight: float = 1.92,
-    v_turn: float = 1.3,
-    v_max: float = 2.0,
-    Ts: float = 0.1,
-) -> ReferencePath:
-    """Parallel rows `working_width` apart covering a convex field, joined by headland turns.
-
-    Rows run along `row_angle` (rad), alternate direction, start at the field's lowest row.
-    A turn between rows w apart is a semicircle of radius w/2 (turn_radius = w/2) or, for a
-    smaller radius, quarter circle + straight + quarter circle; it lies outside the field, after
-    the longer of the two rows is extended so both ends line up. min_radius is the vehicle's
-    feasible minimum (see min_turn_radius).
-    """
-    poly = validate_polygon(polygon)
-    _check_positive("working_width", working_width)
-    _check_positive("min_radius", min_radius)
-    for name, v in (("v_straight", v_straight), ("v_turn", v_turn)):
-        _check_positive(name, v)
-        if v > v_max:
-            raise ValueError(f"{name} = {v} m/s exceeds the vehicle's v_max = {v_max} m/s")
-    radius = working_width / 2 if turn_radius is None else turn_radius
-    _check_positive("turn_radius", radius)
-    if radius < min_radius:
-        raise ValueError(
-            f"headland turn radius {radius:.3g} m is below the vehicle's feasible minimum "
-            f"{min_radius:.3g} m; use a larger working width or turn radius"
-        )
-    if 2 * radius > working_width + 1e-9:
-        raise ValueError(
-            f"turn radius {radius:.3g} m needs rows at least {2 * radius:.3g} m apart, "
-            f"got a working width of {working_width:.3g} m"
-        )
-    d, n = _e(row_angle), _e(row_angle + math.pi / 2)
-    across = poly @ n
-    lo, hi = float(across.min()), float(across.max())
-    count = max(1, math.ceil((hi - lo) / working_width - 1e-9))  # rows to cover the width
-    first = lo + (hi - lo - (count - 1) * working_width) / 2
-    offsets = [first + i * working_width for i in range(count)]
-    intervals = [_row_interval(poly, d, n, c) for c in offsets]
-    return sample_path(_rows_and_turns(d, n, offsets, intervals, radius, v_straight, v_turn), Ts)
-
-
-def rectangular_field(
-    width: float, height: float, working_width: float, *, min_radius: float, **kwargs: float
-) -> ReferencePath:
-    """Rows along x covering [0, width] x [0, height]."""
-    _check_positive("width", width)
-    _check_positive("height", height)
-    corners = np.array([[0.0, 0.0], [width, 0.0], [width, height], [0.0, height]])
-    return coverage_path(corners, working_width, min_radius=min_radius, **kwargs)
-
-
-def _rows_and_turns(
-    d: np.ndarray,
-    n: np.ndarray,
-    offsets: list[float],
-    intervals: list[tuple[float, float]],
-    radius: float,
-    v_straight: float,
-    v_turn: float,
-) -> list[Segment]:
-    def at(a: float, c: float) -> np.ndarray:
-        return a * d + c * n
-
-    heading0 = math.atan2(d[1], d[0])
-    segments: list[Segment] = []
-    for i, (c, (a0, a1)) in enumerate(zip(offsets, intervals, strict=True)):
-        forward = i % 2 == 0
-        start, end = (a0, a1) if forward else (a1, a0)
-        if i > 0:  # line this row's start up with the turn we came from
-            start = segments[-1].point(np.array([segments[-1].length]))[0] @ d
-        if i + 1 < len(offsets):
-            nxt = intervals[i + 1]
-            end = max(end, nxt[1]) if forward else min(end, nxt[0])
-        if abs(end - start) > 1e-9:
-            segments.append(Line(at(start, c), at(end, c), v_straight))
-        if i + 1 < len(offsets):
-            segments += _headland_turn(
-                at(end, c),
-                heading0 + (0 if forward else math.pi),
-                offsets[i + 1] - c,
-                radius,
-                forward,
-                v_turn,
-                v_straight,
-            )
-    return segments
-
-
-def _headland_turn(
-    p: np.ndarray,
-    heading: float,
-    spacing: float,
-    radius: float,
-    left: bool,
-    v_turn: float,
-    v_straight: float,
-) -> list[Segment]:
-    """U-turn to the row `spacing` m to the side: semicircle, or quarter + straight + quarter."""
-    side = 1.0 if left else -1.0
-    normal = _e(heading + side * math.pi / 2)
-    gap = spacing - 2 * radius
-    first_centre = p + radius * normal
-    start_angle = heading - side * math.pi / 2
-    if gap <= 1e-9:
-        return [Arc(first_centre, radius, start_angle, side * math.pi, v_turn)]
-    q1 = Arc(first_centre, radius, start_angle, side * math.pi / 2, v_turn)
-    mid0 = q1.point(np.array([q1.length]))[0]
-    mid1 = mid0 + gap * normal
-    across = Line(mid0, mid1, v_turn, label=TURN)
-    q2 = Arc(first_centre + gap * normal, radius, heading, side * math.pi / 2, v_turn)
-    del v_straight
-    return [q1, across, q2]
-
-
 def _check_positive(name: str, value: object) -> None:
     if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
@@ -417,7 +229,9 @@ def _check_positive(name: str, value: object) -> None:
         raise ValueError(f"{name} must be > 0, got {value}")
 
 
-SCENARIOS = ("paper-field",)  # named paths, for the command line and the config queryable
+# The controller's own default path (the `nmpc/config` queryable can switch back to it). Fields,
+# imported tracks and coverage routes are built by the `scenario` package and handed in.
+SCENARIOS = ("paper-field",)
 
 
 def scenario_reference(name: str, Ts: float) -> ReferencePath:

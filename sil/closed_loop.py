@@ -29,10 +29,16 @@ class Plant(Protocol):
     def outputs(self) -> dict[str, float]: ...
 
 
-def start_state(config: NmpcConfig, reference: ReferencePath) -> np.ndarray:
-    """At rest, straight, with the *controlled* point (trailer or front axle) on the path start."""
+def start_state(
+    config: NmpcConfig, reference: ReferencePath, offset: tuple[float, float, float] = (0, 0, 0)
+) -> np.ndarray:
+    """At rest with the *controlled* point (trailer or front axle) on the path start, or
+    `offset` from it: (lateral m, left > 0; heading error rad; hitch angle beta rad)."""
+    lateral, heading, beta = offset
+    yaw = float(reference.yaw[0])
     z = np.zeros(len(STATE_NAMES))
-    z[0:2], z[2] = reference.xy[0], reference.yaw[0]
+    z[0:2] = reference.xy[0] + lateral * np.array([-np.sin(yaw), np.cos(yaw)])
+    z[2], z[4] = yaw + heading, beta
     return controller_to_plant(config.vehicle, config.model, z)
 
 

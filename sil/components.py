@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import can
+import numpy as np
 
 from contract import KeySpace, loopback
 from contract.zenoh_session import open_session
@@ -43,6 +44,7 @@ class ComponentSpec:
     bus: BusConfig
     ports: dict[str, int]
     wrap_gateway_bus: BusWrapper | None = None  # inline only: e.g. a fault-injecting bus
+    reference: np.ndarray | None = None  # inline: the scenario's state references
 
 
 class Components:
@@ -70,7 +72,11 @@ class Components:
             return
         self._controller_session = open_session(mesh(s.ports, "controller"))
         self._service = NmpcService(
-            self._controller_session, s.nmpc, keys=s.keys, scenario=s.scenario
+            self._controller_session,
+            s.nmpc,
+            keys=s.keys,
+            scenario=s.scenario,
+            reference=s.reference,
         ).start()
 
     def stop_controller(self, *, kill: bool = False) -> None:

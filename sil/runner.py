@@ -14,11 +14,12 @@ import logging
 import math
 import os
 import shutil
+import socket
 import time
 import uuid
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Literal
 
@@ -28,10 +29,13 @@ from can_tcp import CanHub
 from contract import Command, KeySpace
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
-from controller.reference import ReferencePath, scenario_reference
+from controller.reference import ReferencePath
 from gateway.bus import BusConfig
+from scenario import Scenario, ScenarioError, load_scenario
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
+from sil.fmu_check import FmuCheckError, check_plant_fmu
+from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
@@ -48,7 +52,7 @@ READY_TIMEOUT_S = 60.0
 @dataclass(frozen=True)
 class RunConfig:
     out: Path
-    scenario: str = "paper-field"
+    scenario: str = "paper-field"  # a built-in name or a scenario file
     controller: str = "trailer"
     solver: str = "fast"
     mode: Literal["lockstep", "realtime"] = "lockstep"
@@ -66,6 +70,8 @@ class RunConfig:
     progress: bool = True
     plant_zenoh: str | Path | None = None  # external layout: the plant's Zenoh config
     allow_remote: bool = False
+    fmu: Path | None = None  # the plant FMU (default: the scenario's, else the built one)
+    resolved: Scenario | None = field(default=None, compare=False, repr=False)  # loaded already
 
 
 @dataclass
@@ -104,20 +110,74 @@ class RunHooks:
 
 
 def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
+    """Everything is validated before the output folder is created: a refused run writes nothing."""
     hooks = hooks or RunHooks()
-    out = prepare_output_dir(config.out)
-    nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon)
-    reference = scenario_reference(config.scenario, nmpc.Ts)
+    scenario = _scenario(config)
+    nmpc = scenario.nmpc_config(model=config.controller, solver=config.solver, N=config.horizon)
+    reference = scenario.reference(nmpc.Ts)
     steps = config.steps or len(reference) + round(STOP_TAIL_S / nmpc.Ts)
     if steps < 1:
         raise RunError(f"steps must be >= 1, got {steps}")
-    check_free_space(out, steps)
+    _check_can_interface(config)
+    params = {**scenario.plant_params(), **config.fmu_params}
+    fmu = _plant_fmu(config, scenario, params)
+    created = not config.out.exists()
+    out = prepare_output_dir(config.out)
+    try:
+        check_free_space(out, steps)
+        scenario_file = scenario.write(out / "scenario.toml")
+        return _run(config, hooks, scenario, scenario_file, nmpc, reference, steps, params, fmu)
+    except BaseException:
+        if created and not (out / "trajectory.npz").exists():
+            shutil.rmtree(out, ignore_errors=True)  # nothing ran: leave no half folder behind
+        raise
+
+
+def _scenario(config: RunConfig) -> Scenario:
+    try:
+        return config.resolved or load_scenario(config.scenario)
+    except ScenarioError as exc:
+        raise RunError(str(exc)) from exc
+
+
+def _plant_fmu(config: RunConfig, scenario: Scenario, params: dict[str, float]) -> Path:
+    try:
+        path = config.fmu or scenario.fmu or fmu_path(2)
+        return check_plant_fmu(path, params)
+    except (FmuCheckError, FileNotFoundError) as exc:
+        raise RunError(str(exc)) from exc
+
+
+def _check_can_interface(config: RunConfig) -> None:
+    if config.can_interface == "socketcan" and not hasattr(socket, "AF_CAN"):
+        raise RunError(
+            "--can-interface socketcan: this host has no SocketCAN (AF_CAN); use the default "
+            "virtual bus, or tcphub, or run on Linux with vcan0/can0"
+        )
+    hub = config.layout == "processes" and config.can_interface == "tcphub"
+    if config.can_channel is None and config.can_interface != "virtual" and not hub:
+        raise RunError(f"--can-channel is needed with the {config.can_interface} interface")
+
+
+def _run(
+    config: RunConfig,
+    hooks: RunHooks,
+    scenario: Scenario,
+    scenario_file: Path,
+    nmpc: NmpcConfig,
+    reference: ReferencePath,
+    steps: int,
+    params: dict[str, float],
+    fmu: Path,
+) -> RunResult:
+    out = config.out
     keys = KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
     ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))
     with ExitStack() as stack:
         bus = _bus(stack, config)
+        x0 = start_state(nmpc, reference, scenario.start_offset)
+        plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, x0, params, fmu))
         mcap = stack.enter_context(McapLog(out / "run.mcap"))
-        plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, reference))
         recorder = ZenohRecorder(
             plant.session, keys, mcap, lambda: plant.plant.time
         )  # the plant's session sees all
@@ -127,15 +187,16 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         spec = ComponentSpec(
             config.layout,
             config.mode,
-            config.controller,
-            config.solver,
-            config.scenario,
-            config.horizon,
+            nmpc.model,
+            nmpc.solver,
+            scenario.label if config.layout != "processes" else str(scenario_file.resolve()),
+            nmpc.N,
             nmpc,
             keys,
             bus,
             ports,
             wrap_gateway_bus=hooks.wrap_gateway_bus,
+            reference=reference.states(),
         )
         components = Components(spec)
         stack.callback(components.close)
@@ -198,9 +259,10 @@ def _plant(
     bus: BusConfig,
     ports: dict[str, int],
     nmpc: NmpcConfig,
-    reference: ReferencePath,
+    x0: np.ndarray,
+    params: dict[str, float],
+    fmu: Path,
 ) -> Iterator[PlantNode]:
-    x0 = start_state(nmpc, reference)
     node_config = PlantNodeConfig(
         keys=keys,
         zenoh_config=config.plant_zenoh or mesh(ports, "plant"),
@@ -209,12 +271,12 @@ def _plant(
         mode=config.mode,
         Ts=nmpc.Ts,
         deadline_s=config.deadline_s,
-        params=config.fmu_params,
+        params=params,
         initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
         noise_std=config.noise_std,
         latency_steps=config.latency_steps,
     )
-    node = PlantNode(node_config)
+    node = PlantNode(node_config, fmu=fmu)
     try:
         yield node
     finally:
@@ -380,5 +442,6 @@ def _write(
     metrics: dict,
     config: RunConfig,
 ) -> None:
-    info = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(config).items()}
+    values = {f.name: getattr(config, f.name) for f in fields(config) if f.name != "resolved"}
+    info = {k: (str(v) if isinstance(v, Path) else v) for k, v in values.items()}
     write_outputs(out, _as_log(loop, commands), reference, metrics, {"run": info})

@@ -8,10 +8,13 @@ import sys
 import time
 from pathlib import Path
 
-from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
+from controller.config import CONTROLLER_MODELS, SOLVERS
 from controller.guidance import Guidance
-from controller.reference import SCENARIOS, scenario_reference
+from scenario import ScenarioError
 from sil.closed_loop import metrics_for, run_closed_loop, start_state, write_outputs
+from sil.commands.common import add_scenario_argument, load_scenario_arg
+from sil.fmu_check import FmuCheckError, check_plant_fmu
+from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError, FmuPlant
 
 
@@ -22,14 +25,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Closed loop NMPC vs the plant FMU (fmpy), lockstep at Ts; writes "
         "metrics.json, run.json, trajectory.npz and trajectory.csv to --out.",
     )
-    p.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
+    add_scenario_argument(p)
     p.add_argument(
         "--controller",
         choices=CONTROLLER_MODELS,
-        default="trailer",
-        help="trailer-aware (paper §4.2) or tractor-only (front axle, §4.1) model",
+        help="trailer-aware (paper §4.2) or tractor-only (front axle, §4.1) model "
+        "(default: the scenario's, trailer)",
     )
-    p.add_argument("--solver", choices=SOLVERS, default="baseline")
+    p.add_argument("--solver", choices=SOLVERS, help="default: the scenario's (fast)")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument(
         "--steps",
@@ -38,57 +41,63 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="number of samples (default: whole reference + 3 s stop tail)",
     )
     p.add_argument("--horizon", type=int, default=None, help="NMPC horizon N (default 60)")
-    p.add_argument("--fmu", type=Path, default=None, help="plant FMU (default: the built one)")
+    p.add_argument(
+        "--fmu",
+        type=Path,
+        default=None,
+        help="plant FMU (default: the scenario's, else the built one)",
+    )
     p.add_argument("--plot", action="store_true", help="also write trajectory.png")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    """Everything is checked before --out is created: a refused command writes nothing."""
     if args.steps is not None and args.steps < 1:
         print("closed-loop: --steps must be >= 1", file=sys.stderr)
         return 2
-    changes = {"model": args.controller, "solver": args.solver}
-    if args.horizon is not None:
-        changes["N"] = args.horizon
     try:
-        config = NmpcConfig().updated(**changes)
-    except ValueError as exc:
+        scenario = load_scenario_arg(args)
+        config = scenario.nmpc_config(model=args.controller, solver=args.solver, N=args.horizon)
+        reference = scenario.reference(config.Ts)
+        params = scenario.plant_params()
+        fmu = check_plant_fmu(args.fmu or scenario.fmu or fmu_path(2), params)
+    except (ScenarioError, ValueError, FileNotFoundError, FmuCheckError) as exc:
         print(f"closed-loop: {exc}", file=sys.stderr)
         return 2
-    reference = scenario_reference(args.scenario, config.Ts)
-    x0 = start_state(config, reference)
+    x0 = start_state(config, reference, scenario.start_offset)
     initial = dict(
         zip(("x_t", "y_t", "theta_r", "gamma", "beta", "phi"), map(float, x0), strict=True)
     )
-    vehicle = config.vehicle
-    params = {"L_f": vehicle.L_f, "L_r": vehicle.L_r, "d1": vehicle.d1, "d2": vehicle.d2}
+    steps = args.steps if args.steps is not None else scenario.spec.run.steps
     started = time.perf_counter()
     try:
         guidance = Guidance(config, reference)
-        with FmuPlant(args.fmu, params=params, initial=initial) as plant:
-            log = run_closed_loop(config, reference, plant, steps=args.steps, guidance=guidance)
+        with FmuPlant(fmu, params=params, initial=initial) as plant:
+            log = run_closed_loop(config, reference, plant, steps=steps, guidance=guidance)
     except (ValueError, FileNotFoundError, FmuError) as exc:
         print(f"closed-loop: {exc}", file=sys.stderr)
         return 2
     wall_s = time.perf_counter() - started
     metrics = metrics_for(log, reference)
     info = {
-        "scenario": args.scenario,
-        "controller": args.controller,
-        "solver": args.solver,
+        "scenario": scenario.label,
+        "controller": config.model,
+        "solver": config.solver,
         "N": config.N,
         "Ts": config.Ts,
         "steps": metrics["steps"],
         "wall_s": round(wall_s, 2),
     }
     write_outputs(args.out, log, reference, metrics, info)
+    scenario.write(args.out / "scenario.toml")
     if args.plot:
         from sil.closed_loop_plot import plot_trajectory
 
         plot_trajectory(
             args.out / "trajectory.npz",
             args.out / "trajectory.png",
-            title=f"{args.scenario}: {args.controller} model, {args.solver} solver",
+            title=f"{scenario.name}: {config.model} model, {config.solver} solver",
         )
     print(json.dumps(metrics, indent=2))
     return 0

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from contract import KeySpace, loopback
 from contract.zenoh_config import ZenohEndpoints
+from scenario import Scenario, load_scenario
 
 
 def add_zenoh_arguments(parser: argparse.ArgumentParser, default_listen: int | None) -> None:
@@ -77,3 +78,18 @@ def setup_logging(verbose: bool) -> None:
         level=logging.DEBUG if verbose else logging.INFO,
         format="%(asctime)s %(name)s %(levelname)s %(message)s",
     )
+
+
+def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--scenario",
+        default="paper-field",
+        metavar="NAME|FILE",
+        help="a built-in scenario (`tractor-sil scenarios`) or a scenario .toml file "
+        "(default paper-field)",
+    )
+
+
+def load_scenario_arg(args: argparse.Namespace) -> Scenario:
+    """The scenario of --scenario; raises ScenarioError (one line) when it cannot be used."""
+    return load_scenario(args.scenario)

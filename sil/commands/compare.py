@@ -16,8 +16,14 @@ import numpy as np
 
 from contract import ContractError
 from controller.config import SOLVERS
-from controller.reference import SCENARIOS
-from sil.commands.common import add_output_arguments, output_dir, setup_logging
+from scenario import ScenarioError
+from sil.commands.common import (
+    add_output_arguments,
+    add_scenario_argument,
+    load_scenario_arg,
+    output_dir,
+    setup_logging,
+)
 from sil.runner import RunConfig, RunError, run_sil
 
 MODELS = ("tractor", "trailer")
@@ -38,8 +44,8 @@ ROWS = (
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("compare", help="tractor-only vs trailer-aware NMPC, side by side")
-    p.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
-    p.add_argument("--solver", choices=SOLVERS, default="fast")
+    add_scenario_argument(p)
+    p.add_argument("--solver", choices=SOLVERS, help="default: the scenario's")
     p.add_argument("--steps", type=int, help="number of Ts steps (default: whole scenario)")
     add_output_arguments(p)
     p.set_defaults(func=run)
@@ -50,17 +56,23 @@ def run(args: argparse.Namespace) -> int:
     out = output_dir(args, "compare")
     metrics = {}
     try:
+        scenario = load_scenario_arg(args)
+        spec = scenario.spec
         for model in MODELS:
             config = RunConfig(
                 out=out / model,
-                scenario=args.scenario,
+                scenario=scenario.label,
+                resolved=scenario,
                 controller=model,
-                solver=args.solver,
-                steps=args.steps,
+                solver=args.solver or spec.controller.solver,
+                horizon=spec.controller.horizon,
+                steps=args.steps if args.steps is not None else spec.run.steps,
+                noise_std=scenario.noise_std,
+                latency_steps=scenario.latency_steps,
                 progress=not args.no_progress,
             )
             metrics[model] = run_sil(config).metrics
-    except (RunError, ContractError, ValueError, OSError) as exc:
+    except (RunError, ScenarioError, ContractError, ValueError, OSError) as exc:
         print(f"tractor-sil compare: {exc}", file=sys.stderr)
         return 2
     table = write_table(out, metrics)

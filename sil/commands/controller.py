@@ -7,12 +7,14 @@ import sys
 
 from contract import ContractError
 from contract.zenoh_session import open_session
-from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
-from controller.reference import SCENARIOS
+from controller.config import CONTROLLER_MODELS, SOLVERS
 from controller.service import NmpcService
+from scenario import ScenarioError
 from sil.commands.common import (
+    add_scenario_argument,
     add_zenoh_arguments,
     key_space,
+    load_scenario_arg,
     setup_logging,
     wait_for_interrupt,
     zenoh_config_text,
@@ -23,10 +25,10 @@ DEFAULT_PORT = 7448
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("controller", help="run the NMPC as a Zenoh service")
-    parser.add_argument("--controller", choices=CONTROLLER_MODELS, default="trailer")
-    parser.add_argument("--solver", choices=SOLVERS, default="fast")
-    parser.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
-    parser.add_argument("--horizon", type=int, default=60, help="N (default 60)")
+    parser.add_argument("--controller", choices=CONTROLLER_MODELS, help="default: the scenario's")
+    parser.add_argument("--solver", choices=SOLVERS, help="default: the scenario's")
+    add_scenario_argument(parser)
+    parser.add_argument("--horizon", type=int, help="N (default: the scenario's, 60)")
     parser.add_argument("-v", "--verbose", action="store_true")
     add_zenoh_arguments(parser, default_listen=DEFAULT_PORT)
     parser.set_defaults(func=run)
@@ -35,13 +37,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     try:
-        config = NmpcConfig(model=args.controller, solver=args.solver, N=args.horizon)
+        scenario = load_scenario_arg(args)
+        config = scenario.nmpc_config(model=args.controller, solver=args.solver, N=args.horizon)
+        reference = scenario.reference(config.Ts).states()
         session = open_session(zenoh_config_text(args), allow_remote=args.allow_remote)
-    except (ContractError, ValueError) as exc:
+    except (ScenarioError, ContractError, ValueError) as exc:
         print(f"tractor-sil controller: {exc}", file=sys.stderr)
         return 2
     try:
-        with NmpcService(session, config, keys=key_space(args), scenario=args.scenario):
+        service = NmpcService(
+            session, config, keys=key_space(args), scenario=scenario.label, reference=reference
+        )
+        with service:
             print(f"controller: serving {key_space(args).root} (Ctrl-C to stop)", file=sys.stderr)
             wait_for_interrupt()
     finally:

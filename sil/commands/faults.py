@@ -7,7 +7,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from sil.commands.common import setup_logging
+from scenario import ScenarioError
+from sil.commands.common import add_scenario_argument, load_scenario_arg, setup_logging
 from sil.runner import RunError, prepare_output_dir
 
 
@@ -16,11 +17,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output folder")
     parser.add_argument("--only", action="append", help="run only this row (repeat); see --list")
     parser.add_argument("--list", action="store_true", help="list the rows and exit")
+    add_scenario_argument(parser)
     parser.add_argument("-v", "--verbose", action="store_true")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from sil.faults.common import ACTIVE
     from sil.faults.matrix import ROWS, run_matrix
 
     if args.list:
@@ -32,8 +35,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     setup_logging(args.verbose)
     try:
+        ACTIVE["scenario"] = load_scenario_arg(args)
         out = prepare_output_dir(args.out)
-    except RunError as exc:
+    except (RunError, ScenarioError) as exc:
         print(f"tractor-sil faults: {exc}", file=sys.stderr)
         return 2
     rows = run_matrix(out, args.only)

@@ -6,13 +6,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
+
+import can
 
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS
-from controller.reference import SCENARIOS
+from scenario import ScenarioError
 from sil.commands.common import (
     add_output_arguments,
+    add_scenario_argument,
     add_zenoh_arguments,
+    load_scenario_arg,
     output_dir,
     setup_logging,
     zenoh_config_text,
@@ -26,14 +31,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "plant", help="run the plant FMU + virtual ECU alone, against a remote controller/gateway"
     )
-    p.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
+    add_scenario_argument(p)
     p.add_argument(
         "--controller",
         choices=CONTROLLER_MODELS,
-        default="trailer",
-        help="which point starts on the path (trailer axle or front axle)",
+        help="which point starts on the path (trailer axle or front axle; default: scenario's)",
     )
-    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), help="default: the scenario's")
+    p.add_argument(
+        "--fmu", type=Path, help="plant FMU (default: the scenario's, else the built one)"
+    )
     p.add_argument("--steps", type=int, help="number of Ts steps (default: whole scenario)")
     p.add_argument("--can-interface", default="socketcan", help="python-can interface")
     p.add_argument("--can-channel", default="vcan0", help="CAN channel shared with the gateway")
@@ -45,13 +52,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
+    try:
+        scenario = load_scenario_arg(args)
+    except ScenarioError as exc:
+        print(f"tractor-sil plant: {exc}", file=sys.stderr)
+        return 2
+    spec = scenario.spec
     config = RunConfig(
         out=output_dir(args, "plant"),
-        scenario=args.scenario,
-        controller=args.controller,
-        mode=args.mode,
+        scenario=scenario.label,
+        resolved=scenario,
+        controller=args.controller or spec.controller.model,
+        mode=args.mode or spec.run.mode,
         layout="external",
-        steps=args.steps,
+        steps=args.steps if args.steps is not None else spec.run.steps,
+        noise_std=scenario.noise_std,
+        latency_steps=scenario.latency_steps,
+        fmu=args.fmu,
         can_interface=args.can_interface,
         can_channel=args.can_channel,
         deadline_s=args.deadline,
@@ -63,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     )
     try:
         result = run_sil(config)
-    except (RunError, ContractError, ValueError, OSError) as exc:
+    except (RunError, ContractError, ValueError, OSError, can.CanError) as exc:
         print(f"tractor-sil plant: {exc}", file=sys.stderr)
         return 2
     print(json.dumps({"out": str(result.out), "exit": result.metrics["exit"]}))

@@ -5,11 +5,20 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
+
+import can
 
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
-from controller.reference import SCENARIOS
-from sil.commands.common import add_output_arguments, output_dir, setup_logging
+from scenario import ScenarioError
+from sil.commands.common import (
+    add_output_arguments,
+    add_scenario_argument,
+    load_scenario_arg,
+    output_dir,
+    setup_logging,
+)
 from sil.report import write_report
 from sil.runner import RunConfig, RunError, run_sil
 
@@ -18,18 +27,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "run", help="run the SIL loop (default: the paper's field, trailer-aware NMPC, embedded)"
     )
-    p.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
-    p.add_argument("--controller", choices=CONTROLLER_MODELS, default="trailer")
-    p.add_argument("--solver", choices=SOLVERS, default="fast")
-    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    add_scenario_argument(p)
+    p.add_argument(
+        "--controller", choices=CONTROLLER_MODELS, help="NMPC model (default: the scenario's)"
+    )
+    p.add_argument("--solver", choices=SOLVERS, help="NMPC solver (default: the scenario's)")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), help="default: the scenario's")
     p.add_argument(
         "--layout",
         choices=("inline", "processes"),
-        default="inline",
-        help="controller and gateway as threads here, or as child processes",
+        help="controller and gateway as threads here, or as child processes (default: scenario's)",
     )
     p.add_argument("--steps", type=int, help="number of Ts steps (default: whole scenario)")
-    p.add_argument("--horizon", type=int, default=60, help="NMPC horizon N")
+    p.add_argument("--horizon", type=int, help="NMPC horizon N (default: the scenario's, 60)")
+    p.add_argument(
+        "--fmu", type=Path, help="plant FMU (default: the scenario's, else the built one)"
+    )
     p.add_argument("--can-interface", default="virtual", help="python-can interface")
     p.add_argument("--can-channel", help="CAN channel (default: a fresh virtual channel)")
     p.add_argument(
@@ -37,11 +50,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=float,
         nargs=2,
         metavar=("POS_M", "ANGLE_RAD"),
-        default=(0.0, 0.0),
-        help="std of Gaussian measurement noise on positions and on angles (default none)",
+        help="std of Gaussian measurement noise on positions and on angles (default: scenario's)",
     )
     p.add_argument(
-        "--latency-steps", type=int, default=0, help="the published state is K steps old"
+        "--latency-steps", type=int, help="the published state is K steps old (default: scenario's)"
     )
     add_output_arguments(p)
     p.set_defaults(func=run)
@@ -49,25 +61,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
-    out = output_dir(args, args.controller)
-    config = RunConfig(
-        out=out,
-        scenario=args.scenario,
-        controller=args.controller,
-        solver=args.solver,
-        mode=args.mode,
-        layout=args.layout,
-        steps=args.steps,
-        horizon=args.horizon,
-        can_interface=args.can_interface,
-        can_channel=args.can_channel,
-        progress=not args.no_progress,
-        noise_std=(args.noise[0],) * 2 + (args.noise[1],) * 4,
-        latency_steps=args.latency_steps,
-    )
     try:
+        scenario = load_scenario_arg(args)
+        spec = scenario.spec
+        noise = (args.noise[0],) * 2 + (args.noise[1],) * 4 if args.noise else scenario.noise_std
+        config = RunConfig(
+            out=output_dir(args, args.controller or spec.controller.model),
+            scenario=scenario.label,
+            resolved=scenario,
+            controller=args.controller or spec.controller.model,
+            solver=args.solver or spec.controller.solver,
+            mode=args.mode or spec.run.mode,
+            layout=args.layout or spec.run.layout,
+            steps=args.steps if args.steps is not None else spec.run.steps,
+            horizon=args.horizon if args.horizon is not None else spec.controller.horizon,
+            can_interface=args.can_interface,
+            can_channel=args.can_channel,
+            progress=not args.no_progress,
+            noise_std=noise,
+            latency_steps=(
+                args.latency_steps if args.latency_steps is not None else scenario.latency_steps
+            ),
+            fmu=args.fmu,
+        )
         result = run_sil(config)
-    except (RunError, ContractError, ValueError, OSError) as exc:
+    except (RunError, ScenarioError, ContractError, ValueError, OSError, can.CanError) as exc:
         print(f"tractor-sil run: {exc}", file=sys.stderr)
         return 2
     report = write_report(result.out, result.metrics, config)

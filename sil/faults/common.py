@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from scenario import Scenario
 from sil.plant_node import StepRecord
 from sil.runner import RunConfig, RunContext, RunHooks, RunResult, run_sil
 
@@ -48,9 +49,15 @@ class Hooks(RunHooks):
         return True
 
 
+ACTIVE: dict[str, Scenario] = {}  # "scenario": the field every row runs on (default paper-field)
+
+
 def run(out: Path, hooks: RunHooks, **config: Any) -> RunResult:
     config.setdefault("progress", False)
     config.setdefault("solver", "fast")
+    if "scenario" in ACTIVE:
+        config.setdefault("scenario", ACTIVE["scenario"].label)
+        config.setdefault("resolved", ACTIVE["scenario"])
     return run_sil(RunConfig(out=out, **config), hooks)
 
 
