@@ -80,7 +80,7 @@ def row_pieces(area: Polygon | MultiPolygon, width: float, angle: float) -> list
     coords = np.vstack([np.asarray(g.exterior.coords) for g in _polygons(area)])
     across, along = coords @ n, coords @ d
     lo, hi = float(across.min()), float(across.max())
-    count = max(1, math.ceil((hi - lo) / width - 1e-9))
+    count = max(1, math.ceil((hi - lo) / width - 1e-6))  # tolerant of rotation round-off
     first = lo + (hi - lo - (count - 1) * width) / 2
     a_lo, a_hi = float(along.min()) - 1.0, float(along.max()) + 1.0
     pieces = []
@@ -153,40 +153,142 @@ def _keep_out(field: Polygon, headland: float):
     return region.buffer(-1e-6) if not region.is_empty else region
 
 
+Visit = tuple[Piece, bool, tuple | None]  # piece, driven along +d, the turn that led into it
+SEARCH_BUDGET = 4000  # block orders tried before a field counts as unroutable
+
+
 def _route(pieces: list[Piece], angle: float, spec: CoverageSpec, keep_out) -> list[Segment]:
     d, n = _frame(angle)
-    first = min(pieces, key=lambda p: (p.row, p.a0))
-    todo = [p for p in pieces if p is not first]
-    block_of = _blocks(pieces)
-    forward = True
-    start = _at(first.a0, first.offset, d, n)
-    segments: list[Segment] = []
-    current = first
-    while True:
-        end_a = current.a1 if forward else current.a0
-        if not todo:
-            segments.append(Line(start, _at(end_a, current.offset, d, n), spec.v_straight))
-            return segments
+    router = _Router(d, n, spec, keep_out)
+    plan = router.search(_group(pieces))
+    if plan is None:
+        x, y = router.stuck_at
+        raise ScenarioError(
+            f"infeasible turn: no clear turn of radius >= {spec.radius:.3g} m joins the rows "
+            f"(stuck at the row end x = {x:.2f}, y = {y:.2f} m; holes or the field edge are in "
+            "the way: widen the headland or change path.turn)"
+        )
+    return router.segments(plan)
+
+
+class _Router:
+    """Blocks in an order (depth-first, cheapest join first) whose joins are all clear."""
+
+    def __init__(self, d: np.ndarray, n: np.ndarray, spec: CoverageSpec, keep_out) -> None:
+        self.d, self.n, self.spec, self.keep_out = d, n, spec, keep_out
+        self.budget = SEARCH_BUDGET
+        self.stuck_at = (math.nan, math.nan)
+        self._walks: dict = {}
+
+    def search(self, blocks: list[list[Piece]]) -> list[Visit] | None:
+        first = min((p for b in blocks for p in b), key=lambda p: (p.row, p.a0))
+        starts = sorted(
+            ((b, p, f) for b in blocks for p, f in _entries(b)),
+            key=lambda e: (e[1] is not first, not e[2], e[1].row, e[1].a0),
+        )
+        for block, piece, forward in starts:
+            walk = self._walk(block, piece, forward)
+            if walk is not None:
+                rest = [b for b in blocks if b is not block]
+                plan = self._extend(walk, rest)
+                if plan is not None:
+                    return plan
+        return None
+
+    def _extend(self, plan: list[Visit], rest: list[list[Piece]]) -> list[Visit] | None:
+        if not rest:
+            return plan
+        self.budget -= 1
+        if self.budget < 0:
+            return None
+        current, forward, _ = plan[-1]
         options = []
-        same_block = [p for p in todo if block_of[p] == block_of[current]]
-        for piece in same_block or todo:
-            for enter_forward in (True, False):
-                turn = _connect(current, end_a, forward, piece, enter_forward, d, n, spec)
-                if turn is None or not _clear(turn[1], keep_out):
-                    continue
-                options.append((_cost(turn[1], current, piece, spec), piece, enter_forward, turn))
+        for block in rest:
+            for piece, enter in _entries(block):
+                turn = self._join(current, forward, piece, enter, within=False)
+                if turn is not None:
+                    options.append((_length(turn[1]), id(block), block, piece, enter, turn))
         if not options:
-            x, y = _at(end_a, current.offset, d, n)
-            raise ScenarioError(
-                f"infeasible turn: no clear turn of radius >= {spec.min_radius:.3g} m leaves the "
-                f"row end at x = {x:.2f}, y = {y:.2f} m (holes or the field edge are in the way; "
-                "widen the headland or change path.turn)"
+            self.stuck_at = tuple(self._end(current, forward))
+        for *_, block, piece, enter, turn in sorted(options, key=lambda o: o[:2]):
+            walk = self._walk(block, piece, enter)
+            if walk is None:
+                continue
+            found = self._extend(
+                [*plan, (piece, enter, turn), *walk[1:]], [b for b in rest if b is not block]
             )
-        _, piece, enter_forward, (row_end, turn_segments, entry) = min(options, key=lambda o: o[0])
-        segments.append(Line(start, row_end, spec.v_straight))
-        segments += turn_segments
-        todo.remove(piece)
-        current, forward, start = piece, enter_forward, entry
+            if found is not None:
+                return found
+        return None
+
+    def _walk(self, block: list[Piece], piece: Piece, forward: bool) -> list[Visit] | None:
+        """Through one block from `piece`: each time the cheapest clear turn to a piece left."""
+        key = (id(block), piece, forward)
+        if key not in self._walks:
+            visits: list[Visit] = [(piece, forward, None)]
+            todo = [p for p in block if p is not piece]
+            while todo and visits is not None:
+                current, fwd, _ = visits[-1]
+                # The pattern's turns first; where it has none left (skip: the last rows), any.
+                options = self._options(current, fwd, todo, within=True)
+                options = options or self._options(current, fwd, todo, within=False)
+                if not options:
+                    self.stuck_at = tuple(self._end(current, fwd))
+                    visits = None
+                    break
+                _, nxt, enter, turn = min(options, key=lambda o: o[0])
+                visits.append((nxt, enter, turn))
+                todo.remove(nxt)
+            self._walks[key] = visits
+        return self._walks[key]
+
+    def _options(self, current: Piece, fwd: bool, todo: list[Piece], *, within: bool) -> list:
+        options = []
+        for nxt in todo:
+            for enter in (True, False):
+                turn = self._join(current, fwd, nxt, enter, within=within)
+                if turn is not None:
+                    options.append((_cost(turn[1], current, nxt, self.spec), nxt, enter, turn))
+        return options
+
+    def _join(self, cur: Piece, forward: bool, nxt: Piece, enter: bool, *, within: bool):
+        end_a = cur.a1 if forward else cur.a0
+        turn = _connect(cur, end_a, forward, nxt, enter, self.d, self.n, self.spec, within)
+        return turn if turn is not None and _clear(turn[1], self.keep_out) else None
+
+    def _end(self, piece: Piece, forward: bool) -> np.ndarray:
+        return _at(piece.a1 if forward else piece.a0, piece.offset, self.d, self.n)
+
+    def segments(self, plan: list[Visit]) -> list[Segment]:
+        piece, forward, _ = plan[0]
+        start = _at(piece.a0 if forward else piece.a1, piece.offset, self.d, self.n)
+        out: list[Segment] = []
+        for _, _, turn in plan[1:]:
+            row_end, turn_segments, entry = turn
+            out.append(Line(start, row_end, self.spec.v_straight))
+            out += turn_segments
+            start = entry
+        piece, forward, _ = plan[-1]
+        out.append(Line(start, self._end(piece, forward), self.spec.v_straight))
+        return out
+
+
+def _group(pieces: list[Piece]) -> list[list[Piece]]:
+    block_of = _blocks(pieces)
+    blocks: dict[int, list[Piece]] = {}
+    for p in pieces:
+        blocks.setdefault(block_of[p], []).append(p)
+    return [sorted(b, key=lambda p: p.row) for b in blocks.values()]
+
+
+def _entries(block: list[Piece]) -> list[tuple[Piece, bool]]:
+    """Where a block can be entered: its lowest or highest row, either way along."""
+    ends = [block[0]] if len(block) == 1 else [block[0], block[-1]]
+    return [(p, f) for p in ends for f in (True, False)]
+
+
+def _length(segments: list[Segment]) -> float:
+    return sum(s.length for s in segments)
 
 
 def _blocks(pieces: list[Piece]) -> dict[Piece, int]:
@@ -211,15 +313,26 @@ def _blocks(pieces: list[Piece]) -> dict[Piece, int]:
     return block
 
 
-def _connect(cur: Piece, end_a: float, forward: bool, nxt: Piece, enter_forward: bool, d, n, spec):
-    """(row end, turn segments, next row start) or None when the pattern forbids it."""
+def _connect(
+    cur: Piece,
+    end_a: float,
+    forward: bool,
+    nxt: Piece,
+    enter_forward: bool,
+    d: np.ndarray,
+    n: np.ndarray,
+    spec: CoverageSpec,
+    within: bool,
+):
+    """(row end, turn segments, next row start) or None when the pattern forbids it. Inside a
+    block the pattern rules; between blocks any feasible turn goes."""
     spacing = nxt.offset - cur.offset
     heading = d if forward else -d
     u_ok = (
         enter_forward != forward
         and abs(spacing) >= 2 * spec.radius - 1e-9
         and spec.turn != "bulb"
-        and (spec.turn != "semicircle" or nxt.row - cur.row in (-1, 1))
+        and (not within or spec.turn != "semicircle" or nxt.row - cur.row in (-1, 1))
     )
     nxt_start = nxt.a0 if enter_forward else nxt.a1
     if u_ok:
@@ -227,7 +340,7 @@ def _connect(cur: Piece, end_a: float, forward: bool, nxt: Piece, enter_forward:
         aligned = max(end_a, nxt_start) if forward else min(end_a, nxt_start)
         row_end = _at(aligned, cur.offset, d, n)
         radius = spec.turn_radius if spec.turn_radius is not None else abs(spacing) / 2
-        left = float(np.cross(heading, spacing * n)) > 0
+        left = spacing * float(heading[0] * n[1] - heading[1] * n[0]) > 0
         turn = u_turn(
             row_end, heading, abs(spacing) if left else -abs(spacing), radius, spec.v_turn
         )
@@ -238,7 +351,8 @@ def _connect(cur: Piece, end_a: float, forward: bool, nxt: Piece, enter_forward:
         entry = _at(nxt_start, nxt.offset, d, n)
         segs.append(Line(turn_end, entry, spec.v_turn, label=TURN))
         return row_end, segs, entry
-    if spec.turn in ("semicircle", "skip") and abs(nxt.row - cur.row) <= 1 and nxt.row != cur.row:
+    neighbours = abs(nxt.row - cur.row) == 1
+    if within and spec.turn in ("semicircle", "skip") and neighbours:
         return None  # these patterns never bulb between neighbouring rows
     row_end = _at(end_a, cur.offset, d, n)
     entry = _at(nxt_start, nxt.offset, d, n)

@@ -146,6 +146,9 @@ def _check_curvature(
     if len(lengths) < 2:
         return
     turn = np.abs(np.diff(heading))
+    if np.any(turn > math.pi / 2):
+        i = int(np.argmax(turn > math.pi / 2))
+        raise ScenarioError(f"path: the path reverses at point {i + 1}; split it into passes")
     curvature = turn / ((lengths[:-1] + lengths[1:]) / 2)
     worst = int(np.argmax(curvature))
     if curvature[worst] > 1.0 / min_radius:
@@ -155,6 +158,3 @@ def _check_curvature(
             f"y = {y:.2f} m): radius {1 / curvature[worst]:.2f} m is below the vehicle's "
             f"feasible {min_radius:.2f} m"
         )
-    if np.any(turn > math.pi / 2):
-        i = int(np.argmax(turn > math.pi / 2))
-        raise ScenarioError(f"path: the path reverses at point {i + 1}; split it into passes")

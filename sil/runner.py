@@ -121,16 +121,26 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     _check_can_interface(config)
     params = {**scenario.plant_params(), **config.fmu_params}
     fmu = _plant_fmu(config, scenario, params)
-    created = not config.out.exists()
+    created = _first_missing(config.out)
     out = prepare_output_dir(config.out)
     try:
         check_free_space(out, steps)
         scenario_file = scenario.write(out / "scenario.toml")
         return _run(config, hooks, scenario, scenario_file, nmpc, reference, steps, params, fmu)
     except BaseException:
-        if created and not (out / "trajectory.npz").exists():
-            shutil.rmtree(out, ignore_errors=True)  # nothing ran: leave no half folder behind
+        if created is not None and not (out / "trajectory.npz").exists():
+            shutil.rmtree(created, ignore_errors=True)  # nothing ran: leave no half folder
         raise
+
+
+def _first_missing(path: Path) -> Path | None:
+    """The outermost folder of `path` that does not exist yet (what a clean-up may remove)."""
+    missing = None
+    for folder in (path, *path.parents):
+        if folder.exists():
+            break
+        missing = folder
+    return missing
 
 
 def _scenario(config: RunConfig) -> Scenario:
@@ -149,14 +159,22 @@ def _plant_fmu(config: RunConfig, scenario: Scenario, params: dict[str, float]) 
 
 
 def _check_can_interface(config: RunConfig) -> None:
-    if config.can_interface == "socketcan" and not hasattr(socket, "AF_CAN"):
+    if config.can_interface == "socketcan" and not _has_socketcan():
         raise RunError(
             "--can-interface socketcan: this host has no SocketCAN (AF_CAN); use the default "
-            "virtual bus, or tcphub, or run on Linux with vcan0/can0"
+            "virtual bus or tcphub, or run on Linux with vcan0/can0"
         )
     hub = config.layout == "processes" and config.can_interface == "tcphub"
     if config.can_channel is None and config.can_interface != "virtual" and not hub:
         raise RunError(f"--can-channel is needed with the {config.can_interface} interface")
+
+
+def _has_socketcan() -> bool:
+    try:
+        with socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW):
+            return True
+    except (AttributeError, OSError):
+        return False
 
 
 def _run(
