@@ -115,7 +115,8 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     scenario = _scenario(config)
     nmpc = scenario.nmpc_config(model=config.controller, solver=config.solver, N=config.horizon)
     reference = scenario.reference(nmpc.Ts)
-    steps = config.steps or len(reference) + round(STOP_TAIL_S / nmpc.Ts)
+    default_steps = len(reference) + round(STOP_TAIL_S / nmpc.Ts)
+    steps = config.steps if config.steps is not None else default_steps
     if steps < 1:
         raise RunError(f"steps must be >= 1, got {steps}")
     _check_can_interface(config)

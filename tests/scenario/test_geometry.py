@@ -45,18 +45,12 @@ def _covered(scenario) -> None:
 
 
 def test_a_hole_splits_rows_and_the_route_joins_the_pieces(tmp_path: Path) -> None:
-    scenario = load(
-        field_scenario(tmp_path, RECT, [POND], headland_width=0.0, row_angle_deg=0.0)
-        if False
-        else write_toml(
-            tmp_path,
-            {
-                "name": "pond",
-                "field": {"polygon": RECT, "holes": [POND], "crs": "local", "headland_width": 6.0},
-                "path": {"working_width": 10.0, "row_angle_deg": 0.0},
-            },
-        )
-    )
+    data = {
+        "name": "pond",
+        "field": {"polygon": RECT, "holes": [POND], "crs": "local", "headland_width": 6.0},
+        "path": {"working_width": 10.0, "row_angle_deg": 0.0},
+    }
+    scenario = load(write_toml(tmp_path, data))
     pieces = scenario.coverage.pieces
     rows = {p.row for p in pieces}
     split = [r for r in rows if sum(p.row == r for p in pieces) == 2]
@@ -118,13 +112,12 @@ def test_narrow_rows_get_bulb_turns_and_semicircles_are_refused(tmp_path: Path) 
         load(write_toml(tmp_path, data))
     data["path"].update(turn="skip")
     skip = load(write_toml(tmp_path, data))
-    jumps = {abs(b.row - a.row) for a, b in zip(skip.coverage.pieces, skip.coverage.pieces[1:])}
-    assert jumps  # the skip route exists and stays drivable
+    _covered(skip)
     _route_is_drivable(skip)
 
 
 def test_turn_radius_below_the_feasible_minimum_is_refused(tmp_path: Path) -> None:
-    with pytest.raises(ScenarioError, match="path.turn_radius = 1 m is below"):
+    with pytest.raises(ScenarioError, match=r"path\.turn_radius = 1 m is below"):
         load(field_scenario(tmp_path, RECT, turn_radius=1.0))
 
 

@@ -61,7 +61,7 @@ def test_schema_errors_name_the_key(tmp_path: Path, change, expected: str) -> No
 def test_malformed_toml_and_missing_file(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "x"\n[path\n')
-    with pytest.raises(ScenarioError, match=r"bad.toml: malformed TOML .*line 2"):
+    with pytest.raises(ScenarioError, match=r"bad\.toml: malformed TOML .*line 2"):
         Scenario.from_file(bad)
     with pytest.raises(ScenarioError, match="not found"):
         Scenario.from_file(tmp_path / "missing.toml")
