@@ -129,10 +129,25 @@ class ReferencePath:
     def nearest(self, points: np.ndarray, s_hint: np.ndarray, window: float = 15.0) -> dict:
         """Nearest path point of each xy point among path parts within `window` m of s_hint.
 
-        The window keeps a point lagging in a turn from snapping onto the next row.
-        Returns arc length `s`, signed `cross` track (left > 0) and the `label` there.
+        The window keeps a point lagging in a turn from snapping onto the next row; a point with
+        no path part inside it (a vehicle stopped far behind its reference) takes the nearest
+        part of the whole path. Returns arc length `s`, signed `cross` track (left > 0) and the
+        `label` there.
         """
         points = np.atleast_2d(np.asarray(points, dtype=float))
+        windowed = self._nearest(points, np.zeros(len(points)) + s_hint, window)
+        lost = ~np.isfinite(windowed["d"])
+        if np.any(lost):
+            anywhere = self._nearest(points[lost], np.zeros(int(lost.sum())), math.inf)
+            for key in windowed:
+                windowed[key][lost] = anywhere[key]
+        return {
+            "s": windowed["s"],
+            "cross": windowed["cross"],
+            "label": windowed["label"].astype(str),
+        }
+
+    def _nearest(self, points: np.ndarray, s_hint: np.ndarray, window: float) -> dict:
         best_d = np.full(len(points), np.inf)
         out_s, out_cross = np.zeros(len(points)), np.zeros(len(points))
         out_label = np.empty(len(points), dtype=object)
@@ -148,9 +163,7 @@ class ReferencePath:
             out_cross[better] = lateral[better]
             out_label[better] = seg.label
             offset += seg.length
-        if not np.all(np.isfinite(best_d)):
-            raise ValueError("nearest: some points have no path part within the window")
-        return {"s": out_s, "cross": out_cross, "label": out_label.astype(str)}
+        return {"d": best_d, "s": out_s, "cross": out_cross, "label": out_label}
 
 
 def sample_path(segments: list[Segment], Ts: float) -> ReferencePath:

@@ -124,12 +124,14 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     fmu = _plant_fmu(config, scenario, params)
     created = _first_missing(config.out)
     out = prepare_output_dir(config.out)
+    started: list[bool] = []  # set once step 0 runs: from then on every output is kept
     try:
         check_free_space(out, steps)
         scenario_file = scenario.write(out / "scenario.toml")
-        return _run(config, hooks, scenario, scenario_file, nmpc, reference, steps, params, fmu)
+        setup = (scenario, scenario_file, nmpc, reference, steps, params, fmu)
+        return _run(config, hooks, setup, started)
     except BaseException:
-        if created is not None and not (out / "trajectory.npz").exists():
+        if created is not None and not started:
             shutil.rmtree(created, ignore_errors=True)  # nothing ran: leave no half folder
         raise
 
@@ -178,17 +180,8 @@ def _has_socketcan() -> bool:
         return False
 
 
-def _run(
-    config: RunConfig,
-    hooks: RunHooks,
-    scenario: Scenario,
-    scenario_file: Path,
-    nmpc: NmpcConfig,
-    reference: ReferencePath,
-    steps: int,
-    params: dict[str, float],
-    fmu: Path,
-) -> RunResult:
+def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) -> RunResult:
+    scenario, scenario_file, nmpc, reference, steps, params, fmu = setup
     out = config.out
     keys = KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
     ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))
@@ -223,6 +216,7 @@ def _run(
         _wait_ready(plant, keys)
         context = RunContext(config, keys, plant, components, (recorder, can_log, mcap))
         hooks.on_start(context)
+        started.append(True)
         loop = _run_loop(context, steps, reference, hooks)
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     if loop.exit_reason == "completed" and (error := _output_error(context)):

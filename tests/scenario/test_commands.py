@@ -79,7 +79,7 @@ def _bad_fmu(tmp_path: Path) -> Path:
 
 def test_the_plant_fmu_is_checked(tmp_path: Path) -> None:
     assert check_plant_fmu(fmu_path(2), ["tau_gamma", "d2"]) == fmu_path(2)
-    with pytest.raises(FmuCheckError, match="FMI 3.0"):
+    with pytest.raises(FmuCheckError, match=r"FMI 3\.0"):
         check_plant_fmu(fmu_path(3))
     with pytest.raises(FmuCheckError, match=r"lacks the variables \['omega1'"):
         check_plant_fmu(_bad_fmu(tmp_path))
