@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+import zenoh
+
 from contract import ContractError
 from contract.zenoh_session import open_session
 from controller.config import CONTROLLER_MODELS, SOLVERS
@@ -15,6 +17,7 @@ from sil.commands.common import (
     add_zenoh_arguments,
     key_space,
     load_scenario_arg,
+    one_line,
     setup_logging,
     wait_for_interrupt,
     zenoh_config_text,
@@ -30,7 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_scenario_argument(parser)
     parser.add_argument("--horizon", type=int, help="N (default: the scenario's, 60)")
     parser.add_argument("-v", "--verbose", action="store_true")
-    add_zenoh_arguments(parser, default_listen=DEFAULT_PORT)
+    add_zenoh_arguments(parser, default_listen=DEFAULT_PORT, user="controller")
     parser.set_defaults(func=run)
 
 
@@ -41,16 +44,19 @@ def run(args: argparse.Namespace) -> int:
         config = scenario.nmpc_config(model=args.controller, solver=args.solver, N=args.horizon)
         reference = scenario.reference(config.Ts).states()
         session = open_session(zenoh_config_text(args), allow_remote=args.allow_remote)
-    except (ScenarioError, ContractError, ValueError) as exc:
-        print(f"tractor-sil controller: {exc}", file=sys.stderr)
+    except (ScenarioError, ContractError, ValueError, zenoh.ZError) as exc:  # ZError: busy port
+        print(f"tractor-sil controller: {one_line(exc)}", file=sys.stderr)
         return 2
     try:
         service = NmpcService(
             session, config, keys=key_space(args), scenario=scenario.label, reference=reference
         )
-        with service:
+        with service as svc:
             print(f"controller: serving {key_space(args).root} (Ctrl-C to stop)", file=sys.stderr)
-            wait_for_interrupt()
+            wait_for_interrupt(svc.failed)
+            if svc.failed.is_set():  # a worker ended: the token is withdrawn, exit non-zero
+                print("tractor-sil controller: a worker ended; stopping", file=sys.stderr)
+                return 1
     finally:
         session.close()
     return 0

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import can
+import zenoh
 
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
@@ -16,8 +17,10 @@ from sil.commands.common import (
     add_output_arguments,
     add_scenario_argument,
     load_scenario_arg,
+    one_line,
     output_dir,
     setup_logging,
+    sigterm_as_interrupt,
 )
 from sil.report import write_report
 from sil.runner import RunConfig, RunError, run_sil
@@ -61,6 +64,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
+    sigterm_as_interrupt()
     try:
         scenario = load_scenario_arg(args)
         spec = scenario.spec
@@ -85,11 +89,22 @@ def run(args: argparse.Namespace) -> int:
             fmu=args.fmu,
         )
         result = run_sil(config)
-    except (RunError, ScenarioError, ContractError, ValueError, OSError, can.CanError) as exc:
-        print(f"tractor-sil run: {exc}", file=sys.stderr)
+    except (
+        RunError,
+        ScenarioError,
+        ContractError,
+        ValueError,
+        OSError,
+        can.CanError,
+        zenoh.ZError,
+    ) as exc:
+        print(f"tractor-sil run: {one_line(exc)}", file=sys.stderr)
         return 2
-    report = write_report(result.out, result.metrics, config)
-    print(report.read_text())
+    try:
+        report = write_report(result.out, result.metrics, config)
+        print(report.read_text())
+    except Exception as exc:  # a run that went badly may lack what the report shows
+        print(f"tractor-sil run: no report: {one_line(exc)}", file=sys.stderr)
     print(f"outputs in {result.out.resolve()}")
     print(json.dumps({"exit": result.metrics["exit"]}))
     return 0 if result.exit_reason == "completed" else 1

@@ -67,7 +67,7 @@ def test_malformed_toml_and_missing_file(tmp_path: Path) -> None:
         Scenario.from_file(tmp_path / "missing.toml")
     binary = tmp_path / "bin.toml"
     binary.write_bytes(b"\xff\xfe\x00")
-    with pytest.raises(ScenarioError, match="bin.toml"):
+    with pytest.raises(ScenarioError, match=r"bin\.toml"):
         Scenario.from_file(binary)
 
 
