@@ -28,6 +28,7 @@ from scenario.turns import u_turn
 
 TURN_PATTERNS = ("auto", "semicircle", "bulb", "skip")
 MIN_PIECE_M = 1.0  # shorter row pieces (slivers at corners) are not worth a turn
+MAX_ROWS = 2000  # a field needing more rows than this is almost surely a unit mistake
 MIN_LINE_M = 1e-3  # row ends closer than this along the row count as lined up
 
 
@@ -81,6 +82,11 @@ def row_pieces(area: Polygon | MultiPolygon, width: float, angle: float) -> list
     across, along = coords @ n, coords @ d
     lo, hi = float(across.min()), float(across.max())
     count = max(1, math.ceil((hi - lo) / width - 1e-6))  # tolerant of rotation round-off
+    if count > MAX_ROWS:
+        raise ScenarioError(
+            f"the field is {hi - lo:.0f} m across: {count} rows of path.working_width = {width} m "
+            f"exceed {MAX_ROWS} (is a local outline read as WGS84 degrees? set field.crs = 'local')"
+        )
     first = lo + (hi - lo - (count - 1) * width) / 2
     a_lo, a_hi = float(along.min()) - 1.0, float(along.max()) + 1.0
     pieces = []

@@ -18,6 +18,7 @@ import numpy as np
 from controller.reference import STRAIGHT, TURN, Line, ReferencePath
 from scenario.errors import ScenarioError
 
+MAX_DURATION_S = 24 * 3600.0  # longer is a unit mistake, not a track
 TURN_CURVATURE = 0.02  # 1/m: sharper than a 50 m radius counts as a turn in the metrics
 
 
@@ -92,6 +93,11 @@ def imported_reference(
     # Time at each vertex from the edge speeds (mean of its two ends), then sample every Ts.
     edge_speed = (speed[:-1] + speed[1:]) / 2
     t_vertex = np.concatenate([[0.0], np.cumsum(lengths / edge_speed)])
+    if t_vertex[-1] > MAX_DURATION_S:
+        raise ScenarioError(
+            f"path: the imported path takes {t_vertex[-1] / 3600:.0f} h at its speeds (more "
+            "than 24 h): check its units and speeds"
+        )
     t = np.arange(0.0, t_vertex[-1] + 1e-9, Ts)
     if t[-1] < t_vertex[-1] - 1e-9:
         t = np.append(t, t[-1] + Ts)

@@ -130,7 +130,9 @@ class Scenario:
     def reference(self, Ts: float) -> ReferencePath:
         if Ts not in self._references:
             if self.coverage is not None:
-                self._references[Ts] = sample_path(list(self.coverage.segments), Ts)
+                segments = list(self.coverage.segments)
+                _check_duration(sum(s.length / s.speed for s in segments))
+                self._references[Ts] = sample_path(segments, Ts)
             else:
                 p = self.spec.path
                 points = np.array(p.points, dtype=float)
@@ -188,6 +190,17 @@ class Scenario:
     def write(self, path: Path) -> Path:
         path.write_text(self.to_toml())
         return path
+
+
+MAX_DURATION_S = 24 * 3600.0  # a reference longer than a day is a unit mistake, not a field
+
+
+def _check_duration(seconds: float) -> None:
+    if seconds > MAX_DURATION_S:
+        raise ScenarioError(
+            f"the path takes {seconds / 3600:.0f} h at its speeds (more than 24 h): check "
+            "path.v_straight / v_turn and the field's units"
+        )
 
 
 # -- resolution ----------------------------------------------------------------------------------
