@@ -258,14 +258,14 @@ def test_bad_imported_paths(tmp_path: Path, text: str, message: str) -> None:
 
 def test_unit_mistakes_are_refused_not_hung_on(tmp_path: Path) -> None:
     ten_metres = [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]
-    with pytest.raises(ScenarioError, match="rows of path.working_width = 0.001 m exceed"):
+    with pytest.raises(ScenarioError, match=r"rows of path\.working_width = 0\.001 m exceed"):
         load(field_scenario(tmp_path, ten_metres, working_width=0.001))
     metres_read_as_degrees = {
         "name": "m",
         "field": {"polygon": [[0.0, 0.0], [80.0, 0.0], [80.0, 50.0]], "crs": "wgs84"},
         "path": {"working_width": 6.0},
     }
-    with pytest.raises(ScenarioError, match="set field.crs = 'local'"):
+    with pytest.raises(ScenarioError, match=r"set field\.crs = 'local'"):
         load(write_toml(tmp_path, metres_read_as_degrees))
     with pytest.raises(ScenarioError, match="more than 24 h"):
         load(field_scenario(tmp_path, RECT, v_straight=1e-5, v_turn=1e-5))
