@@ -46,6 +46,7 @@ from sil.recorders import CanRecorder, ZenohRecorder
 log = logging.getLogger("tractor_sil.run")
 Layout = Literal["inline", "processes", "external"]
 READY_TIMEOUT_S = 60.0
+CHILD_READY_TIMEOUT_S = 300.0  # a child process we started, still alive, still building
 
 
 @dataclass(frozen=True)
@@ -156,7 +157,7 @@ def _run_sil(config: RunConfig, hooks: RunHooks, started: list[bool]) -> RunResu
         components = Components(spec)
         stack.callback(components.close)
         components.start()
-        _wait_ready(plant, keys)
+        _wait_ready(plant, keys, components)
         context = RunContext(config, keys, plant, components, (recorder, can_log, mcap))
         hooks.on_start(context)
         started.append(True)
@@ -267,16 +268,24 @@ def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:
     return BusConfig("virtual", f"tractor-sil-{uuid.uuid4().hex[:8]}")
 
 
-def _wait_ready(plant: PlantNode, keys: KeySpace) -> None:
-    """Both the controller's and the gateway's liveliness tokens are visible to the plant."""
-    deadline = time.monotonic() + READY_TIMEOUT_S
+def _wait_ready(plant: PlantNode, keys: KeySpace, components: Components) -> None:
+    """Both the controller's and the gateway's liveliness tokens are visible to the plant.
+
+    Components started elsewhere get READY_TIMEOUT_S; our own child processes may take longer
+    on a loaded machine (the controller compiles its solver), as long as they are alive: one
+    that exits ends the wait at once with its return code."""
+    timeout = CHILD_READY_TIMEOUT_S if components.processes else READY_TIMEOUT_S
+    deadline = time.monotonic() + timeout
     missing = ["controller", "gateway"]
     while missing and time.monotonic() < deadline:
         missing = [c for c in missing if not _alive(plant, keys.alive(c))]
+        for name, process in components.processes.items():
+            if name in missing and process.poll() is not None:
+                raise RunError(f"the {name} process exited with rc {process.returncode}")
         if missing:
             time.sleep(0.05)
     if missing:
-        raise RunError(f"component(s) {missing} did not come up within {READY_TIMEOUT_S:.0f} s")
+        raise RunError(f"component(s) {missing} did not come up within {timeout:.0f} s")
 
 
 def _alive(plant: PlantNode, key: str) -> bool:

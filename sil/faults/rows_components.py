@@ -38,7 +38,7 @@ from sil.runner import RunContext
 MID_TURN_STEP = 260  # row 1 ends at ~208 steps; the first headland turn runs to ~330
 OFF_LATENCY_S = 0.2 + 0.05  # 200 ms + one 50 ms command cycle
 DEADLINE_S = 0.3
-START_TIMEOUT_S = 60.0
+START_TIMEOUT_S = 300.0  # a restarted child compiles its solver; slow on a loaded machine
 
 
 class KillHooks(Hooks):
