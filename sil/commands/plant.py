@@ -6,16 +6,19 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import can
 import zenoh
 
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS
-from controller.reference import SCENARIOS
+from scenario import ScenarioError
 from sil.commands.common import (
     add_output_arguments,
+    add_scenario_argument,
     add_zenoh_arguments,
+    load_scenario_arg,
     one_line,
     output_dir,
     setup_logging,
@@ -31,14 +34,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "plant", help="run the plant FMU + virtual ECU alone, against a remote controller/gateway"
     )
-    p.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
+    add_scenario_argument(p)
     p.add_argument(
         "--controller",
         choices=CONTROLLER_MODELS,
-        default="trailer",
-        help="which point starts on the path (trailer axle or front axle)",
+        help="which point starts on the path (trailer axle or front axle; default: scenario's)",
     )
-    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), help="default: the scenario's")
+    p.add_argument(
+        "--fmu", type=Path, help="plant FMU (default: the scenario's, else the built one)"
+    )
     p.add_argument("--steps", type=int, help="number of Ts steps (default: whole scenario)")
     p.add_argument("--can-interface", default="socketcan", help="python-can interface")
     p.add_argument("--can-channel", default="vcan0", help="CAN channel shared with the gateway")
@@ -51,17 +56,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     try:
+        scenario = load_scenario_arg(args)
         plant_zenoh = zenoh_config_text(args)
-    except ContractError as exc:
+    except (ScenarioError, ContractError) as exc:
         print(f"tractor-sil plant: {exc}", file=sys.stderr)
         return 2
+    spec = scenario.spec
     config = RunConfig(
         out=output_dir(args, "plant"),
-        scenario=args.scenario,
-        controller=args.controller,
-        mode=args.mode,
+        scenario=scenario.label,
+        resolved=scenario,
+        controller=args.controller or spec.controller.model,
+        mode=args.mode or spec.run.mode,
         layout="external",
-        steps=args.steps,
+        steps=args.steps if args.steps is not None else spec.run.steps,
+        noise_std=scenario.noise_std,
+        latency_steps=scenario.latency_steps,
+        fmu=args.fmu,
         can_interface=args.can_interface,
         can_channel=args.can_channel,
         deadline_s=args.deadline,
