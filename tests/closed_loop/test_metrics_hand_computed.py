@@ -92,3 +92,9 @@ def test_timing_percentiles_by_hand() -> None:
     assert timing_metrics(np.array([np.nan]), 0)["solve_ms"] == dict.fromkeys(
         ("median", "p95", "p99", "max")
     )
+
+
+def test_a_time_column_is_refused_like_any_other_wrong_shape() -> None:
+    xy, _, _ = _perturbed()
+    with pytest.raises(ValueError, match="need time"):
+        compute_metrics(REF, REF.t[:, None], xy, np.ones(len(REF)), 0, 1)

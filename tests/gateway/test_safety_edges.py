@@ -14,7 +14,7 @@ import pytest
 from controller.model import NX, VehicleParams, dynamics, front_axle
 from gateway.core import GatewayCore
 from gateway.curvature import Geometry, front_axle_curvature
-from gateway.ecu_rules import EcuRules
+from gateway.ecu_rules import EcuRules, EcuRulesConfig
 from gateway.frames import ArticulatedCmd, GuidanceCommand, SpeedCommand
 
 TS = 0.05
@@ -171,3 +171,25 @@ def test_shutdown_sends_off_with_reason_none_and_zero_iso_commands() -> None:
     # After shutdown no command engages again.
     again = core.on_command(0.2, Command(1, 0.2, (1.0, 0.0, 0.0)), lockstep=True)
     assert all(getattr(core.codec.decode(m), "mode", "off") != "engaged" for m in again.messages)
+
+
+def test_a_clock_going_backwards_never_speeds_the_ramp_up() -> None:
+    rules = EcuRules()
+    s = Stream(rules)
+    s.engage((1.5, 0.0, 0.0))
+    rules.update(s.t)
+    s.send("off", stop_reason="command_timeout")
+    first = rules.update(s.t).v_f
+    later = rules.update(s.t - 0.1).v_f  # an earlier time: no negative step, v_f held
+    assert later == first < 1.5
+
+
+def test_repeated_armed_frames_keep_armed_without_an_exit_code_or_a_new_dwell() -> None:
+    rules = EcuRules(EcuRulesConfig(min_armed_s=0.1))
+    s = Stream(rules)
+    s.send("off")
+    s.send("armed")  # armed from here on: the dwell starts now
+    s.send("armed")
+    assert (rules.state, rules.exit_code) == ("armed", "none")
+    s.send("engaged", (1.0, 0.0, 0.0))  # 0.1 s after the first armed frame
+    assert (rules.state, rules.exit_code) == ("engaged", "none")
