@@ -14,14 +14,16 @@ import logging
 import math
 import os
 import shutil
+import socket
 import time
 import uuid
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Literal
 
+import can
 import numpy as np
 
 from can_tcp import CanHub
@@ -29,10 +31,15 @@ from contract import Command, KeySpace
 from contract.zenoh_session import config_from
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
-from controller.reference import ReferencePath, scenario_reference
+from controller.reference import ReferencePath
 from gateway.bus import BusConfig
+from gateway.ecu_rules import EcuRulesConfig
+from scenario import Scenario, ScenarioError, load_scenario
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
+from sil.credentials import RunCredentials
+from sil.fmu_check import FmuCheckError, check_plant_fmu
+from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
@@ -49,7 +56,7 @@ READY_TIMEOUT_S = 60.0
 @dataclass(frozen=True)
 class RunConfig:
     out: Path
-    scenario: str = "paper-field"
+    scenario: str = "paper-field"  # a built-in name or a scenario file
     controller: str = "trailer"
     solver: str = "fast"
     mode: Literal["lockstep", "realtime"] = "lockstep"
@@ -67,6 +74,8 @@ class RunConfig:
     progress: bool = True
     plant_zenoh: str | Path | None = None  # external layout: the plant's Zenoh config
     allow_remote: bool = False
+    fmu: Path | None = None  # the plant FMU (default: the scenario's, else the built one)
+    resolved: Scenario | None = field(default=None, compare=False, repr=False)  # loaded already
 
 
 @dataclass
@@ -105,12 +114,13 @@ class RunHooks:
 
 
 def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
+    """Everything is validated before the output folder is created: a refused run writes nothing."""
     hooks = hooks or RunHooks()
-    # Every option is checked before the output folder exists: a refused run writes nothing.
-    nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon)
-    reference = scenario_reference(config.scenario, nmpc.Ts)
+    scenario = _scenario(config)
+    nmpc = scenario.nmpc_config(model=config.controller, solver=config.solver, N=config.horizon)
+    reference = scenario.reference(nmpc.Ts)
     default_steps = len(reference) + round(STOP_TAIL_S / nmpc.Ts)
-    steps = default_steps if config.steps is None else config.steps
+    steps = config.steps if config.steps is not None else default_steps
     if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
         raise RunError(f"steps must be an integer >= 1, got {config.steps!r}")
     PlantNodeConfig(  # the plant's own checks (noise, latency, deadline), before any file
@@ -120,14 +130,80 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     )
     if config.plant_zenoh is not None:  # a leaky or unreadable Zenoh config, before any file
         config_from(config.plant_zenoh, allow_remote=config.allow_remote)
+    _check_can_interface(config)
+    params = {**scenario.plant_params(), **config.fmu_params}
+    fmu = _plant_fmu(config, scenario, params)
+    created = _first_missing(config.out)
     out = prepare_output_dir(config.out)
-    check_free_space(out, steps)
+    started: list[bool] = []  # set once step 0 runs: from then on every output is kept
+    try:
+        check_free_space(out, steps)
+        scenario_file = scenario.write(out / "scenario.toml")
+        setup = (scenario, scenario_file, nmpc, reference, steps, params, fmu)
+        return _run(config, hooks, setup, started)
+    except BaseException:
+        if created is not None and not started:
+            shutil.rmtree(created, ignore_errors=True)  # nothing ran: leave no half folder
+        raise
+
+
+def _first_missing(path: Path) -> Path | None:
+    """The outermost folder of `path` that does not exist yet (what a clean-up may remove)."""
+    missing = None
+    for folder in (path, *path.parents):
+        if folder.exists():
+            break
+        missing = folder
+    return missing
+
+
+def _scenario(config: RunConfig) -> Scenario:
+    try:
+        return config.resolved or load_scenario(config.scenario)
+    except ScenarioError as exc:
+        raise RunError(str(exc)) from exc
+
+
+def _plant_fmu(config: RunConfig, scenario: Scenario, params: dict[str, float]) -> Path:
+    try:
+        path = config.fmu or scenario.fmu or fmu_path(2)
+        return check_plant_fmu(path, params)
+    except (FmuCheckError, FileNotFoundError) as exc:
+        raise RunError(str(exc)) from exc
+
+
+def _check_can_interface(config: RunConfig) -> None:
+    if config.can_interface == "socketcan" and not _has_socketcan():
+        raise RunError(
+            "--can-interface socketcan: this host has no SocketCAN (AF_CAN); use the default "
+            "virtual bus or tcphub, or run on Linux with vcan0/can0"
+        )
+    hub = config.layout == "processes" and config.can_interface == "tcphub"
+    if config.can_channel is None and config.can_interface != "virtual" and not hub:
+        raise RunError(f"--can-channel is needed with the {config.can_interface} interface")
+
+
+def _has_socketcan() -> bool:
+    try:
+        with socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW):
+            return True
+    except (AttributeError, OSError):
+        return False
+
+
+def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) -> RunResult:
+    scenario, scenario_file, nmpc, reference, steps, params, fmu = setup
+    out = config.out
     keys = KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
     ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))
     with ExitStack() as stack:
+        credentials = _credentials(stack, config)
         bus = _bus(stack, config)
+        x0 = start_state(nmpc, reference, scenario.start_offset)
+        plant = stack.enter_context(
+            _plant(config, keys, bus, ports, nmpc, x0, params, fmu, credentials)
+        )
         mcap = stack.enter_context(McapLog(out / "run.mcap"))
-        plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, reference))
         recorder = ZenohRecorder(
             plant.session, keys, mcap, lambda: plant.plant.time
         )  # the plant's session sees all
@@ -137,15 +213,17 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         spec = ComponentSpec(
             config.layout,
             config.mode,
-            config.controller,
-            config.solver,
-            config.scenario,
-            config.horizon,
+            nmpc.model,
+            nmpc.solver,
+            scenario.label if config.layout != "processes" else str(scenario_file.resolve()),
+            nmpc.N,
             nmpc,
             keys,
             bus,
             ports,
             wrap_gateway_bus=hooks.wrap_gateway_bus,
+            credentials=credentials,
+            reference=reference.states(),
         )
         components = Components(spec)
         stack.callback(components.close)
@@ -153,11 +231,13 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         _wait_ready(plant, keys)
         context = RunContext(config, keys, plant, components, (recorder, can_log, mcap))
         hooks.on_start(context)
+        started.append(True)
         loop = _run_loop(context, steps, reference, hooks)
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     if loop.exit_reason == "completed" and (error := _output_error(context)):
         loop.exit_reason = f"output_error: {error}"  # failed while the files were closed
     metrics = _metrics(loop, reference, recorder.commands, plant, gateway_counts, can_log.frames)
+    metrics["link"]["duplicate_commands"] = recorder.duplicates
     try:
         _write(out, loop, reference, recorder.commands, metrics, config)
     except OSError as exc:
@@ -168,6 +248,9 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     return RunResult(metrics, out, loop.exit_reason)
 
 
+# The SIL models the ECU's operator: a fault is acknowledged 0.5 s after the ECU went off, so it
+# stays visible in ecu/status that long and motion resumes only after it (ramped up).
+SIL_ECU = EcuRulesConfig(auto_acknowledge_s=0.5)
 BYTES_PER_STEP = 30_000  # MCAP + candump + BLF + trajectory, measured ~12 kB; twice for margin
 SPARE_BYTES = 5 << 20
 
@@ -201,6 +284,16 @@ def prepare_output_dir(out: Path) -> Path:
 
 
 # -- components -------------------------------------------------------------------------------
+def _credentials(stack: ExitStack, config: RunConfig) -> RunCredentials | None:
+    """Fresh Zenoh credentials for a run whose components all start here; none for the plant
+    alone (`tractor-sil plant` authenticates with its own --auth-file, if any)."""
+    if config.layout == "external":
+        return None
+    credentials = RunCredentials.create()
+    stack.callback(credentials.remove)
+    return credentials
+
+
 @contextmanager
 def _plant(
     config: RunConfig,
@@ -208,23 +301,26 @@ def _plant(
     bus: BusConfig,
     ports: dict[str, int],
     nmpc: NmpcConfig,
-    reference: ReferencePath,
+    x0: np.ndarray,
+    params: dict[str, float],
+    fmu: Path,
+    credentials: RunCredentials | None,
 ) -> Iterator[PlantNode]:
-    x0 = start_state(nmpc, reference)
     node_config = PlantNodeConfig(
         keys=keys,
-        zenoh_config=config.plant_zenoh or mesh(ports, "plant"),
+        zenoh_config=config.plant_zenoh or mesh(ports, "plant", credentials),
         allow_remote=config.allow_remote,
         bus=bus,
         mode=config.mode,
         Ts=nmpc.Ts,
         deadline_s=config.deadline_s,
-        params=config.fmu_params,
+        params=params,
         initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
         noise_std=config.noise_std,
         latency_steps=config.latency_steps,
+        ecu=SIL_ECU,
     )
-    node = PlantNode(node_config)
+    node = PlantNode(node_config, fmu=fmu)
     try:
         yield node
     finally:
@@ -306,9 +402,17 @@ def _run_loop(
         )
     except KeyboardInterrupt:
         loop.exit_reason = "interrupted"
+    except can.CanError as exc:  # e.g. the CAN hub went away mid-run
+        loop.exit_reason = f"can_error: {' '.join(str(exc).split())}"
+        log.error("CAN failed at step %d: %s (outputs so far are kept)", len(loop.records), exc)
+    except Exception as exc:  # a bug mid-run: the steps so far are still written
+        loop.exit_reason = f"error: {type(exc).__name__}: {exc}"
+        log.exception("the run failed at step %d (outputs so far are kept)", len(loop.records))
     finally:
         loop.wall_s = time.perf_counter() - start
         progress.close()
+    if loop.exit_reason == "completed" and loop.records and not engaged_once:
+        loop.exit_reason = "never_engaged"  # the ECU never drove the vehicle: no success
     return loop
 
 
@@ -357,9 +461,14 @@ def _metrics(
     trailer = np.array([r.x_true[:2] for r in loop.records])
     solve_ms = np.array([commands[r.seq].solve_ms for r in loop.records if r.seq in commands])
     failures = sum(1 for c in commands.values() if c.mode != "track")
-    metrics = compute_metrics(
-        reference, time_, trailer, solve_ms, failures, steps=len(loop.records)
-    )
+    try:
+        metrics = compute_metrics(
+            reference, time_, trailer, solve_ms, failures, steps=len(loop.records)
+        )
+    except Exception as exc:  # any metrics error: the run's other outputs are still written
+        log.exception("computing the metrics failed")
+        loop.exit_reason = f"metrics_error: {type(exc).__name__}: {exc}"
+        metrics = {"timing": {}, "error": f"{type(exc).__name__}: {exc}"}
     sim_s = len(loop.records) * plant.config.Ts
     metrics["timing"]["realtime_factor"] = sim_s / loop.wall_s if loop.wall_s > 0 else None
     metrics["timing"]["wall_s"] = loop.wall_s
@@ -390,5 +499,6 @@ def _write(
     metrics: dict,
     config: RunConfig,
 ) -> None:
-    info = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(config).items()}
+    values = {f.name: getattr(config, f.name) for f in fields(config) if f.name != "resolved"}
+    info = {k: (str(v) if isinstance(v, Path) else v) for k, v in values.items()}
     write_outputs(out, _as_log(loop, commands), reference, metrics, {"run": info})

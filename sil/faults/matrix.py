@@ -24,6 +24,7 @@ ROWS: dict[str, RowMaker] = {
     "can-drop-20": lambda out: rows_link.can_drop(out, 0.20),
     "can-corrupt": rows_link.corrupted_frames,
     "can-delay": rows_link.can_delay,
+    "can-bus-lost": rows_link.ecu_bus_lost,
     "nmpc-failure": rows_inputs.nmpc_failure,
     "zenoh-garbage": rows_inputs.zenoh_garbage,
     "gateway-restarted": rows_components.gateway_restarted,
@@ -33,6 +34,8 @@ ROWS: dict[str, RowMaker] = {
     "output-disk-too-small": rows_disk.output_disk_too_small,
     "output-disk-full": rows_disk.output_disk_full,
     "access-control": access_control_row,
+    "zenoh-giant-numbers": rows_components.giant_numbers,
+    "zenoh-strangers": rows_components.strangers,
 }
 
 

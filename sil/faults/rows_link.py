@@ -18,7 +18,8 @@ FIRST_TURN_STEPS = 340
 
 
 class LinkHooks(Hooks):
-    """Wraps the gateway's bus with a FaultyBus and taps the ECU."""
+    """Wraps the gateway's bus with a FaultyBus and taps the ECU (and tells a Corrupter the
+    ECU's session token, as a faulty sender in the same session would know it)."""
 
     def __init__(self, **faults: object) -> None:
         super().__init__()
@@ -33,6 +34,9 @@ class LinkHooks(Hooks):
     def on_start(self, context: RunContext) -> None:
         super().on_start(context)
         self.tap = EcuTap(context.plant.ecu, self.faulty)
+        mutate = self.faults.get("mutate")
+        if isinstance(mutate, Corrupter):
+            mutate.session = context.plant.ecu.rules.session_token
 
 
 # -- dropped frames ---------------------------------------------------------------------------
@@ -87,6 +91,7 @@ class Corrupter:
         self.rng = random.Random(seed)
         self.history: list[can.Message] = []
         self.kinds: dict[bytes, str] = {}  # injected frame data -> kind
+        self.session = 0  # the ECU's session token: a faulty sender that knows it
 
     def __call__(self, index: int, msg: can.Message) -> list[tuple[can.Message, bool]]:
         self.history.append(msg)
@@ -103,8 +108,9 @@ class Corrupter:
             bad = msg
             out = [(msg, False), (bad, True)]
         else:
-            frame = self.codec.decode(msg)
-            bad = with_counter(msg, (frame.counter + 5) % 16, self.codec)  # type: ignore[union-attr]
+            frame = self.codec.decode(msg, self.session)
+            counter = (frame.counter + 5) % 16  # type: ignore[union-attr]
+            bad = with_counter(msg, counter, self.codec, self.session)
             out = [(bad, True)]
         self.kinds[bytes(bad.data)] = kind
         return out
@@ -154,13 +160,58 @@ def _exit_codes_after(hooks: LinkHooks, events: list) -> set[str]:
     return codes
 
 
+REENGAGE_WITHIN_S = 1.5  # the SIL operator acknowledges after 0.5 s, then the handshake runs
+
+
 def _reengaged(hooks: LinkHooks, events: list) -> bool:
-    """After every injected frame the loop was engaged again within 1 s of sim time."""
+    """After every injected frame the loop was engaged again within REENGAGE_WITHIN_S."""
     for event in events:
-        later = [r for r in hooks.records if event.now < r.t <= event.now + 1.0]
+        later = [r for r in hooks.records if event.now < r.t <= event.now + REENGAGE_WITHIN_S]
         if not any(r.applied.engaged for r in later):
             return False
     return True
+
+
+# -- the ECU's bus fails under it --------------------------------------------------------------
+class BusLossHooks(Hooks):
+    """Closes the virtual ECU's bus at step `at`: every later receive raises CanOperationError,
+    as a lost tcphub connection does."""
+
+    def __init__(self, at: int) -> None:
+        super().__init__()
+        self.at = at
+
+    def step(self, k: int, context: RunContext, record: object) -> bool:
+        if k == self.at:
+            context.plant.ecu_bus.shutdown()
+        return True
+
+
+def ecu_bus_lost(out: Path, at: int = 20, steps: int = 80) -> Row:
+    row = Row(
+        "the ECU's CAN bus fails (receive raises)",
+        "ECU faults can_timeout at once; the run ends in can_timeout with its outputs written",
+    )
+    hooks = BusLossHooks(at)
+    result = run(out, hooks, steps=steps, deadline_s=0.3)
+    after = [r for r in hooks.records if r.seq > at]
+    ecu = hooks.context.plant.ecu if hooks.context else None
+    row.observed = {
+        "engaged_before": bool(hooks.records[at].applied.engaged),
+        "first_state_after": after[0].applied.state if after else None,
+        "first_exit_after": after[0].applied.exit_code if after else None,
+        "receive_errors": ecu.counts.receive_errors if ecu else 0,
+        "steps": len(hooks.records),
+        "exit": result.exit_reason,
+        "metrics_written": (result.out / "metrics.json").is_file(),
+    }
+    row.passed = (
+        row.observed["engaged_before"]
+        and row.observed["first_exit_after"] == "can_timeout"
+        and result.exit_reason == "can_timeout"
+        and row.observed["metrics_written"]
+    )
+    return row
 
 
 # -- delay and jitter -------------------------------------------------------------------------
