@@ -16,10 +16,11 @@ from near_valid import near_valid
 
 from contract import Command, ContractError, GatewayAck, decode, encode
 from gateway.codec import CanCodec
-from gateway.core import GatewayCore
-from gateway.frames import ArticulatedCmd
+from gateway.core import CoreConfig, GatewayCore
+from gateway.frames import ArticulatedCmd, EcuSession
 
 json_values = json_strategies.json_values(max_size=3, max_leaves=12)
+SESSION = 0x5EED1234  # the ECU's session token
 
 
 @settings(max_examples=300, deadline=None)
@@ -66,7 +67,8 @@ def test_gateway_core_reads_any_frame(
 def _feed(payloads: list[bytes], outcomes: Counter[str]) -> None:
     """What the bridge does with nmpc/cmd payloads: decode or drop; only a decoded, valid, fresh
     command can make the gateway send an engaged frame, and then with exactly its values."""
-    core = GatewayCore()
+    core = GatewayCore(CoreConfig(ecu_timeout_s=5.0))  # the ECU's session heard once, at t = 0
+    core.on_frame(0.0, core.codec.encode(EcuSession(SESSION, counter=0)).message)
     core.set_alive(0.0, True)
     for i, payload in enumerate(payloads):
         now = 0.1 * i
@@ -81,7 +83,7 @@ def _feed(payloads: list[bytes], outcomes: Counter[str]) -> None:
             accepted = command if core.watch.latest is command else None
             outcomes["decoded, accepted" if accepted else "decoded, refused"] += 1
         for msg in emission.messages:
-            frame = core.codec.decode(msg)
+            frame = core.codec.decode(msg, SESSION)
             if isinstance(frame, ArticulatedCmd) and frame.mode == "engaged":
                 assert accepted is not None, (payload, frame)
                 assert all(math.isfinite(v) for v in (frame.v_f, frame.omega1, frame.omega2))
@@ -92,7 +94,8 @@ def _feed(payloads: list[bytes], outcomes: Counter[str]) -> None:
 def _assert_carries(codec: CanCodec, frame: ArticulatedCmd, command: Command) -> None:
     """The engaged frame carries this command's values (as the codec scales and clamps them),
     not an older command's."""
-    own = codec.decode(codec.encode(ArticulatedCmd("engaged", *command.u)).message)
+    own = codec.encode(ArticulatedCmd("engaged", *command.u, session=SESSION)).message
+    own = codec.decode(own, SESSION)
     assert (frame.v_f, frame.omega1, frame.omega2) == (own.v_f, own.omega1, own.omega2)
 
 

@@ -10,9 +10,9 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
+from link_frames import CODEC, SESSION, commands_in, session_core
 
 from controller.model import NX, VehicleParams, dynamics, front_axle
-from gateway.core import GatewayCore
 from gateway.curvature import Geometry, front_axle_curvature
 from gateway.ecu_rules import EcuRules, EcuRulesConfig
 from gateway.frames import ArticulatedCmd, GuidanceCommand, SpeedCommand
@@ -25,7 +25,8 @@ class Stream:
         self.rules, self.t, self.counter = rules, t, 0
 
     def send(self, mode: str, u: tuple[float, float, float] = (0.0,) * 3, **kw: object) -> None:
-        frame = ArticulatedCmd(mode, *u, counter=self.counter % 16, **kw)  # type: ignore[arg-type]
+        session = self.rules.session_token  # the ECU's token, as the gateway learns it
+        frame = ArticulatedCmd(mode, *u, counter=self.counter % 16, session=session, **kw)  # type: ignore[arg-type]
         self.rules.on_frame(self.t, frame)
         self.counter += 1
         self.t += TS
@@ -58,14 +59,14 @@ def test_timeout_applies_while_armed_too(gap: float, state: str) -> None:
 
 
 # -- ECU rules ------------------------------------------------------------------------------------
-def test_engaged_to_armed_disengages_with_commanded_off_and_ramps() -> None:
+def test_engaged_to_armed_disengages_to_off_with_commanded_off_and_ramps() -> None:
     rules = EcuRules()
     s = Stream(rules)
     s.engage((1.5, 0.1, -0.1))
     rules.update(s.t)
     s.send("armed", (1.5, 0.1, -0.1))
     out = rules.update(s.t)
-    assert (out.state, out.exit_code) == ("armed", "commanded_off")
+    assert (out.state, out.exit_code) == ("off", "commanded_off")  # re-engage needs off first
     assert (out.omega1, out.omega2) == (0.0, 0.0)
     assert out.v_f == pytest.approx(1.5 - 5.0 * TS)  # ramped at 5 m/s², not cut
 
@@ -156,13 +157,13 @@ def test_curvature_is_undefined_below_the_minimum_speed() -> None:
 def test_shutdown_sends_off_with_reason_none_and_zero_iso_commands() -> None:
     from contract import Command
 
-    core = GatewayCore()
+    core = session_core()
     core.set_alive(0.0, True)
     engaged = core.on_command(0.0, Command(0, 0.0, (1.5, 0.1, -0.1)), lockstep=True)
-    modes = [core.codec.decode(m) for m in engaged.messages]
-    assert [f.mode for f in modes if isinstance(f, ArticulatedCmd)] == ["off", "armed", "engaged"]
-    frames = [core.codec.decode(m) for m in core.shutdown(0.15).messages]
-    cmds = [f for f in frames if isinstance(f, ArticulatedCmd)]
+    assert [f.mode for f in commands_in(engaged)] == ["off", "armed", "engaged"]
+    shutdown = core.shutdown(0.15)
+    frames = [CODEC.decode(m, SESSION) for m in shutdown.messages]
+    cmds = commands_in(shutdown)
     assert len(cmds) == 1 and cmds[0].mode == "off" and cmds[0].stop_reason == "none"
     assert (cmds[0].v_f, cmds[0].omega1, cmds[0].omega2) == (0.0, 0.0, 0.0)
     gsc = [f for f in frames if isinstance(f, GuidanceCommand)]
@@ -170,7 +171,7 @@ def test_shutdown_sends_off_with_reason_none_and_zero_iso_commands() -> None:
     assert gsc and not gsc[0].intended_to_steer and mssc and mssc[0].speed == 0.0
     # After shutdown no command engages again.
     again = core.on_command(0.2, Command(1, 0.2, (1.0, 0.0, 0.0)), lockstep=True)
-    assert all(getattr(core.codec.decode(m), "mode", "off") != "engaged" for m in again.messages)
+    assert all(f.mode != "engaged" for f in commands_in(again))
 
 
 def test_a_clock_going_backwards_never_speeds_the_ramp_up() -> None:

@@ -19,6 +19,7 @@ from sil.fmu_plant import FmuPlant
 from sil.runner import RunConfig, RunError, run_sil
 
 FIRST_TURN_STEPS = 340  # row 1 (40 m at 1.92 m/s) plus the first R = 5 m semicircle
+CHAIN_GAP_M = 0.25e-3  # measured: 0.199 mm at most, from the first step on
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +68,7 @@ def test_outputs_of_a_run(first_turn: tuple[dict, Path]) -> None:
 
 def test_matches_the_in_process_closed_loop(first_turn: tuple[dict, Path]) -> None:
     """Same NMPC, same FMU, no middleware: the chain differs only by the CAN quantisation of the
-    inputs (1e-3 m/s, 1e-4 rad/s). Measured: trailer paths 0.2 mm apart at most."""
+    inputs (1e-3 m/s, 1e-4 rad/s). Measured: trailer paths 0.199 mm apart at most, start included."""
     _, out = first_turn
     config = NmpcConfig(solver="fast")
     reference = scenario_reference("paper-field", config.Ts)
@@ -76,10 +77,8 @@ def test_matches_the_in_process_closed_loop(first_turn: tuple[dict, Path]) -> No
         direct = run_closed_loop(config, reference, plant, steps=FIRST_TURN_STEPS).arrays()
     chain = np.load(out / "trajectory.npz")
     gap = np.hypot(*(chain["state"][:, :2] - direct["state"][:, :2]).T)
-    settled = chain["time"] >= 3.0
-    assert gap[settled].max() < 0.05, (
-        f"chain vs in-process trailer paths differ by {gap.max():.3f} m"
-    )
+    assert len(gap) == FIRST_TURN_STEPS
+    assert gap.max() < CHAIN_GAP_M, f"chain vs in-process trailer paths differ by {gap.max():.2e} m"
 
 
 def test_unwritable_output_is_refused_before_the_run(tmp_path: Path) -> None:

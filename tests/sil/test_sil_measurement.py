@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 from mcap.reader import make_reader
+from scipy.stats import chi2, norm
 
 from sil.runner import RunConfig, run_sil
 
@@ -34,9 +35,17 @@ def test_latency_publishes_the_state_k_steps_old(tmp_path: Path) -> None:
 
 
 def test_noise_has_the_configured_spread(tmp_path: Path) -> None:
+    """Sample std within the chi-square band that a correct σ leaves with probability 1 - 1e-6
+    (family-wise over the six states), and zero mean within the matching normal band."""
+    steps = 150
     out = tmp_path / "noisy"
-    std = (0.01, 0.01, 0.002, 0.002, 0.002, 0.002)
-    run_sil(RunConfig(out=out, steps=60, noise_std=std, progress=False))
+    std = np.array((0.01, 0.01, 0.002, 0.002, 0.002, 0.002))
+    run_sil(RunConfig(out=out, steps=steps, noise_std=tuple(std), progress=False))
     error = _published(out) - np.load(out / "trajectory.npz")["state"]
-    measured = error.std(axis=0)
-    assert np.all(measured > 0.5 * np.array(std)) and np.all(measured < 1.6 * np.array(std))
+    alpha = 1e-6 / (2 * len(std))  # per side, per state
+    df = steps - 1
+    low, high = np.sqrt(chi2.ppf([alpha, 1 - alpha], df) / df)  # about 0.70 and 1.33
+    ratio = error.std(axis=0, ddof=1) / std
+    assert np.all((low < ratio) & (ratio < high)), (ratio, low, high)
+    mean_band = norm.ppf(1 - alpha) * std / np.sqrt(steps)
+    assert np.all(np.abs(error.mean(axis=0)) < mean_band), error.mean(axis=0)
