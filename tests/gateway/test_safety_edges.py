@@ -10,10 +10,11 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
+from link_frames import CODEC, SESSION, commands_in, session_core
 
 from controller.model import NX, VehicleParams, dynamics, front_axle
 from gateway.curvature import Geometry, front_axle_curvature
-from gateway.ecu_rules import EcuRules
+from gateway.ecu_rules import EcuRules, EcuRulesConfig
 from gateway.frames import ArticulatedCmd, GuidanceCommand, SpeedCommand
 
 TS = 0.05
@@ -24,7 +25,7 @@ class Stream:
         self.rules, self.t, self.counter = rules, t, 0
 
     def send(self, mode: str, u: tuple[float, float, float] = (0.0,) * 3, **kw: object) -> None:
-        session = self.rules.session_token  # a gateway that heard the ECU's EcuSession
+        session = self.rules.session_token  # the ECU's token, as the gateway learns it
         frame = ArticulatedCmd(mode, *u, counter=self.counter % 16, session=session, **kw)  # type: ignore[arg-type]
         self.rules.on_frame(self.t, frame)
         self.counter += 1
@@ -65,7 +66,7 @@ def test_engaged_to_armed_disengages_to_off_with_commanded_off_and_ramps() -> No
     rules.update(s.t)
     s.send("armed", (1.5, 0.1, -0.1))
     out = rules.update(s.t)
-    assert (out.state, out.exit_code) == ("off", "commanded_off")  # issue 11: not armed
+    assert (out.state, out.exit_code) == ("off", "commanded_off")  # re-engage needs off first
     assert (out.omega1, out.omega2) == (0.0, 0.0)
     assert out.v_f == pytest.approx(1.5 - 5.0 * TS)  # ramped at 5 m/s², not cut
 
@@ -154,17 +155,16 @@ def test_curvature_is_undefined_below_the_minimum_speed() -> None:
 
 # -- gateway shutdown -------------------------------------------------------------------------------
 def test_shutdown_sends_off_with_reason_none_and_zero_iso_commands() -> None:
-    from link_frames import SESSION, session_core
 
     from contract import Command
 
     core = session_core()
     core.set_alive(0.0, True)
     engaged = core.on_command(0.0, Command(0, 0.0, (1.5, 0.1, -0.1)), lockstep=True)
-    modes = [core.codec.decode(m, SESSION) for m in engaged.messages]
-    assert [f.mode for f in modes if isinstance(f, ArticulatedCmd)] == ["off", "armed", "engaged"]
-    frames = [core.codec.decode(m, SESSION) for m in core.shutdown(0.15).messages]
-    cmds = [f for f in frames if isinstance(f, ArticulatedCmd)]
+    assert [f.mode for f in commands_in(engaged)] == ["off", "armed", "engaged"]
+    shutdown = core.shutdown(0.15)
+    frames = [CODEC.decode(m, SESSION) for m in shutdown.messages]
+    cmds = commands_in(shutdown)
     assert len(cmds) == 1 and cmds[0].mode == "off" and cmds[0].stop_reason == "none"
     assert (cmds[0].v_f, cmds[0].omega1, cmds[0].omega2) == (0.0, 0.0, 0.0)
     gsc = [f for f in frames if isinstance(f, GuidanceCommand)]
@@ -172,5 +172,26 @@ def test_shutdown_sends_off_with_reason_none_and_zero_iso_commands() -> None:
     assert gsc and not gsc[0].intended_to_steer and mssc and mssc[0].speed == 0.0
     # After shutdown no command engages again.
     again = core.on_command(0.2, Command(1, 0.2, (1.0, 0.0, 0.0)), lockstep=True)
-    decoded = [core.codec.decode(m, SESSION) for m in again.messages]
-    assert all(getattr(f, "mode", "off") != "engaged" for f in decoded)
+    assert all(f.mode != "engaged" for f in commands_in(again))
+
+
+def test_a_clock_going_backwards_never_speeds_the_ramp_up() -> None:
+    rules = EcuRules()
+    s = Stream(rules)
+    s.engage((1.5, 0.0, 0.0))
+    rules.update(s.t)
+    s.send("off", stop_reason="command_timeout")
+    first = rules.update(s.t).v_f
+    later = rules.update(s.t - 0.1).v_f  # an earlier time: no negative step, v_f held
+    assert later == first < 1.5
+
+
+def test_repeated_armed_frames_keep_armed_without_an_exit_code_or_a_new_dwell() -> None:
+    rules = EcuRules(EcuRulesConfig(min_armed_s=0.1))
+    s = Stream(rules)
+    s.send("off")
+    s.send("armed")  # armed from here on: the dwell starts now
+    s.send("armed")
+    assert (rules.state, rules.exit_code) == ("armed", "none")
+    s.send("engaged", (1.0, 0.0, 0.0))  # 0.1 s after the first armed frame
+    assert (rules.state, rules.exit_code) == ("engaged", "none")
