@@ -4,11 +4,14 @@ so x points east and y north in metres, with scale 1 at the origin (an ENU plane
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from pyproj import CRS, Transformer
 
 from scenario.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from pyproj import CRS
 
 
 @dataclass(frozen=True)
@@ -24,6 +27,8 @@ class LocalFrame:
             )
 
     def _crs(self) -> CRS:
+        from pyproj import CRS  # imported here: only WGS84 fields need it, and it loads slowly
+
         return CRS.from_proj4(
             f"+proj=tmerc +lat_0={self.lat0!r} +lon_0={self.lon0!r} +k=1 +x_0=0 +y_0=0 "
             "+ellps=WGS84 +units=m +no_defs"
@@ -32,12 +37,16 @@ class LocalFrame:
     def to_local(self, lonlat: np.ndarray) -> np.ndarray:
         lonlat = np.asarray(lonlat, dtype=float)
         _check_lonlat(lonlat)
+        from pyproj import Transformer
+
         t = Transformer.from_crs("EPSG:4326", self._crs(), always_xy=True)
         x, y = t.transform(lonlat[:, 0], lonlat[:, 1])
         return np.column_stack([x, y])
 
     def to_wgs84(self, xy: np.ndarray) -> np.ndarray:
         xy = np.asarray(xy, dtype=float)
+        from pyproj import Transformer
+
         t = Transformer.from_crs(self._crs(), "EPSG:4326", always_xy=True)
         lon, lat = t.transform(xy[:, 0], xy[:, 1])
         return np.column_stack([lon, lat])
