@@ -11,10 +11,12 @@ from contract.errors import ContractError
 MAX_SEQ = 2**53 - 1  # the largest integer every JSON reader holds exactly (IEEE double)
 
 
-def require(obj: Mapping[str, Any], name: str) -> Any:
-    if name not in obj:
+def require(obj: Mapping[str, Any], name: str, key: str | None = None) -> Any:
+    """obj[key] (default: obj[name]); a missing key is reported under its full `name`."""
+    key = name if key is None else key
+    if key not in obj:
         raise ContractError(f"missing field {name!r}")
-    return obj[name]
+    return obj[key]
 
 
 def finite(value: Any, name: str, *, low: float = -math.inf, high: float = math.inf) -> float:
@@ -65,7 +67,7 @@ def named_vector(value: Any, name: str, names: Sequence[str]) -> tuple[float, ..
     extra = set(value) - set(names)
     if extra:
         raise ContractError(f"field {name!r} has unknown keys {sorted(extra)}")
-    return tuple(finite(require(value, k), f"{name}.{k}") for k in names)
+    return tuple(finite(require(value, f"{name}.{k}", k), f"{name}.{k}") for k in names)
 
 
 def matrix(

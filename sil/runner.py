@@ -28,6 +28,7 @@ import numpy as np
 
 from can_tcp import CanHub
 from contract import Command, KeySpace
+from contract.zenoh_session import config_from
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
 from controller.reference import ReferencePath
@@ -120,8 +121,15 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     reference = scenario.reference(nmpc.Ts)
     default_steps = len(reference) + round(STOP_TAIL_S / nmpc.Ts)
     steps = config.steps if config.steps is not None else default_steps
-    if steps < 1:
-        raise RunError(f"steps must be >= 1, got {steps}")
+    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+        raise RunError(f"steps must be an integer >= 1, got {config.steps!r}")
+    PlantNodeConfig(  # the plant's own checks (noise, latency, deadline), before any file
+        deadline_s=config.deadline_s,
+        noise_std=config.noise_std,
+        latency_steps=config.latency_steps,
+    )
+    if config.plant_zenoh is not None:  # a leaky or unreadable Zenoh config, before any file
+        config_from(config.plant_zenoh, allow_remote=config.allow_remote)
     _check_can_interface(config)
     params = {**scenario.plant_params(), **config.fmu_params}
     fmu = _plant_fmu(config, scenario, params)
