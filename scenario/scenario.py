@@ -96,9 +96,13 @@ class Scenario:
         return self.spec.name
 
     @property
+    def is_builtin(self) -> bool:
+        return self.source is not None and self.source.parent == BUILTIN_DIR
+
+    @property
     def label(self) -> str:
         """How the run and the config queryable name it: built-in name or file path."""
-        if self.source is not None and self.source.parent == BUILTIN_DIR:
+        if self.is_builtin:
             return self.name
         return str(self.source) if self.source is not None else self.name
 

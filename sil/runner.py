@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import can
 import numpy as np
@@ -34,7 +34,7 @@ from controller.model import STATE_NAMES
 from controller.reference import ReferencePath
 from gateway.bus import BusConfig
 from gateway.ecu_rules import EcuRulesConfig
-from scenario import Scenario, ScenarioError, load_scenario
+from scenario import ScenarioError
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.credentials import RunCredentials
@@ -47,6 +47,9 @@ from sil.plant_node import PlantNode, PlantNodeConfig, StepRecord
 from sil.ports import free_loopback_ports
 from sil.progress import Progress
 from sil.recorders import CanRecorder, ZenohRecorder
+
+if TYPE_CHECKING:
+    from scenario import Scenario
 
 log = logging.getLogger("tractor_sil.run")
 Layout = Literal["inline", "processes", "external"]
@@ -158,6 +161,8 @@ def _first_missing(path: Path) -> Path | None:
 
 
 def _scenario(config: RunConfig) -> Scenario:
+    from scenario import load_scenario  # loaded on use: pydantic and shapely start slowly
+
     try:
         return config.resolved or load_scenario(config.scenario)
     except ScenarioError as exc:
@@ -215,7 +220,7 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
             config.mode,
             nmpc.model,
             nmpc.solver,
-            scenario.label if config.layout != "processes" else str(scenario_file.resolve()),
+            scenario.label if scenario.is_builtin else str(scenario_file.resolve()),
             nmpc.N,
             nmpc,
             keys,

@@ -8,12 +8,15 @@ import signal
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from contract import KeySpace, loopback
 from contract.errors import ContractError
 from contract.zenoh_config import ZenohEndpoints, with_auth
-from scenario import Scenario, load_scenario
 from sil.credentials import password_from
+
+if TYPE_CHECKING:
+    from scenario import Scenario
 
 
 def add_zenoh_arguments(
@@ -132,4 +135,6 @@ def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
 
 def load_scenario_arg(args: argparse.Namespace) -> Scenario:
     """The scenario of --scenario; raises ScenarioError (one line) when it cannot be used."""
+    from scenario import load_scenario  # loaded on use: pydantic and shapely start slowly
+
     return load_scenario(args.scenario)

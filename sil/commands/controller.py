@@ -5,11 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
 import zenoh
 
 from contract import ContractError
 from contract.zenoh_session import open_session
-from controller.config import CONTROLLER_MODELS, SOLVERS
+from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
+from controller.reference import SCENARIOS, scenario_reference
 from controller.service import NmpcService
 from scenario import ScenarioError
 from sil.commands.common import (
@@ -37,19 +39,32 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def _scenario(args: argparse.Namespace) -> tuple[str, NmpcConfig, np.ndarray]:
+    """Name, NMPC options and state references. The controller's own paper-field (the same
+    path bit for bit, tests/scenario) needs no scenario file: the service starts sooner."""
+    if args.scenario in SCENARIOS:
+        config = NmpcConfig(
+            model=args.controller or "trailer",
+            solver=args.solver or "fast",
+            N=args.horizon if args.horizon is not None else 60,
+        )
+        return args.scenario, config, scenario_reference(args.scenario, config.Ts).states()
+    scenario = load_scenario_arg(args)
+    config = scenario.nmpc_config(model=args.controller, solver=args.solver, N=args.horizon)
+    return scenario.label, config, scenario.reference(config.Ts).states()
+
+
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     try:
-        scenario = load_scenario_arg(args)
-        config = scenario.nmpc_config(model=args.controller, solver=args.solver, N=args.horizon)
-        reference = scenario.reference(config.Ts).states()
+        label, config, reference = _scenario(args)
         session = open_session(zenoh_config_text(args), allow_remote=args.allow_remote)
     except (ScenarioError, ContractError, ValueError, zenoh.ZError) as exc:  # ZError: busy port
         print(f"tractor-sil controller: {one_line(exc)}", file=sys.stderr)
         return 2
     try:
         service = NmpcService(
-            session, config, keys=key_space(args), scenario=scenario.label, reference=reference
+            session, config, keys=key_space(args), scenario=label, reference=reference
         )
         with service as svc:
             print(f"controller: serving {key_space(args).root} (Ctrl-C to stop)", file=sys.stderr)

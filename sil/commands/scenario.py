@@ -6,8 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from scenario import ScenarioError, builtin_names, load_scenario
-from scenario.scenario import DEFAULT_TS
+from scenario import ScenarioError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -25,12 +24,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def list_builtins(args: argparse.Namespace) -> int:
+    from scenario import builtin_names, load_scenario
+
     for name in builtin_names():
         print(f"{name:14s} {load_scenario(name).spec.description}")
     return 0
 
 
 def check_scenario(args: argparse.Namespace) -> int:
+    from scenario import load_scenario
+    from scenario.scenario import DEFAULT_TS
+
     try:
         scenario = load_scenario(args.file)
     except ScenarioError as exc:
@@ -47,6 +51,7 @@ def check_scenario(args: argparse.Namespace) -> int:
 
 
 def show_scenario(args: argparse.Namespace) -> int:
+    from scenario import load_scenario
     from sil.scenario_figure import draw_scenario
 
     try:

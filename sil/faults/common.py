@@ -10,11 +10,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from scenario import Scenario
 from sil.plant_node import StepRecord
 from sil.runner import RunConfig, RunContext, RunHooks, RunResult, run_sil
+
+if TYPE_CHECKING:
+    from scenario import Scenario
 
 V_F_DECEL = 5.0  # m/s^2: the ECU's (and the NMPC's) v_f rate limit, 0.5 m/s per 0.1 s step
 TS = 0.1

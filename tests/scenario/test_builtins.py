@@ -65,3 +65,12 @@ def test_check_prints_the_resolved_scenario(
     assert "samples" in out.err
     assert main(["scenario", "show", "narrow-rows", "--out", str(tmp_path / "fig")]) == 0
     assert (tmp_path / "fig" / "narrow-rows.png").stat().st_size > 10_000
+
+
+def test_the_controllers_own_paper_field_matches_the_builtin() -> None:
+    """`tractor-sil controller --scenario paper-field` skips the file: both must agree."""
+    from controller.config import NmpcConfig
+
+    assert load_scenario("paper-field").nmpc_config() == NmpcConfig(
+        model="trailer", solver="fast", N=60
+    )
