@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import json
 import re
+import threading
 import time
 import uuid
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
+import can
 import zenoh
 
 from contract import Command, encode, encoding
@@ -21,11 +25,13 @@ from gateway.bus import BusConfig
 from sil.faults.common import Row
 from sil.faults.taps import CanMonitor
 from sil.ports import free_loopback_ports
+from sil.virtual_ecu import VirtualEcu
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config" / "zenoh"
 ACL_FILE = CONFIG_DIR / "access_control.json5"
 CREDENTIALS = CONFIG_DIR / "credentials.txt"
 CONTROLLER_V, ROGUE_V = 0.5, 1.7
+ECU_CYCLE_S = 0.05  # the ECU's ArticulatedState/EcuSession cycle (the gateway times it out)
 
 
 def password(user: str) -> str:
@@ -73,6 +79,8 @@ def exchange(with_acl: bool, rogue_secret: str | None = None) -> dict:
     gateway_zenoh = session_config("gateway", password("gateway"), port, [], with_acl)
     gateway = Gateway(GatewayConfig(zenoh_config=gateway_zenoh, bus=bus, clock="realtime"))
     monitor = CanMonitor(bus)
+    stack = ExitStack()
+    stack.enter_context(_announcing_ecu(bus))
     gateway.start()
     user_cfg = session_config("controller", password("controller"), None, [port], False)
     rogue_cfg = session_config(
@@ -103,12 +111,36 @@ def exchange(with_acl: bool, rogue_secret: str | None = None) -> dict:
     finally:
         rogue.close()
         gateway.stop()
+        stack.close()
         monitor.close()
     return {
         "both": both,
         "rogue_alone": alone,
         "gateway_commands_received": counts["commands_received"],
     }
+
+
+@contextmanager
+def _announcing_ecu(bus: BusConfig) -> Iterator[VirtualEcu]:
+    """A tractor ECU on the bus that announces its session and state every cycle, as a real one
+    does: without it the gateway (issue 11's session binding) never sends an engaged frame."""
+    ecu_bus = can.Bus(interface=bus.interface, channel=bus.channel, receive_own_messages=False)
+    ecu = VirtualEcu(ecu_bus)
+    stop = threading.Event()
+
+    def announce() -> None:
+        while not stop.wait(ECU_CYCLE_S):
+            ecu.send_state(time.monotonic(), 0.0, 0.0, 0.0)
+
+    ecu.send_state(time.monotonic(), 0.0, 0.0, 0.0)
+    thread = threading.Thread(target=announce, name="acl-ecu", daemon=True)
+    thread.start()
+    try:
+        yield ecu
+    finally:
+        stop.set()
+        thread.join()
+        ecu_bus.shutdown()
 
 
 def _engaged_speeds(monitor: CanMonitor, since: float) -> list[float]:
