@@ -13,8 +13,9 @@ import casadi as ca
 import numpy as np
 
 from controller.config import NmpcConfig
-from controller.model import NU, NX
 from controller.ocp import (
+    dims,
+    input_bounds,
     model_function,
     obstacle_function,
     ocp_arrays,
@@ -24,7 +25,6 @@ from controller.ocp import (
 from controller.solver_api import SolveResult
 
 DEGREE = 3  # collocation points per interval
-STAGE = NX + NU + DEGREE * NX  # variables per interval
 
 
 def collocation_matrices(degree: int = DEGREE) -> tuple[np.ndarray, np.ndarray]:
@@ -48,6 +48,9 @@ class BaselineSolver:
 
     def __init__(self, config: NmpcConfig) -> None:
         self.config = config
+        self.nx, self.nu, self.nr = dims(config)
+        self.stage = self.nx + self.nu + DEGREE * self.nx  # variables per interval
+        self._u_bounds = input_bounds(config)
         self._arrays = ocp_arrays(config)
         self._build()
         self.reset()
@@ -56,11 +59,12 @@ class BaselineSolver:
     def _build(self) -> None:
         cfg, a = self.config, self._arrays
         N, h = cfg.N, cfg.Ts
+        NX, NU, STAGE = self.nx, self.nu, self.stage
         f, l_cost, v_cost = model_function(cfg), stage_cost(cfg), terminal_cost(cfg)
         obstacles = obstacle_function(cfg)
         C, D = collocation_matrices()
         w = ca.SX.sym("w", N * STAGE + NX)
-        x_ref = ca.SX.sym("x_ref", NX, N + 1)
+        x_ref = ca.SX.sym("x_ref", self.nr, N + 1)
         u_prev = ca.SX.sym("u_prev", NU)
         cost, g, lbg, ubg = 0, [], [], []
         u_last = u_prev
@@ -103,6 +107,7 @@ class BaselineSolver:
     ) -> np.ndarray:
         # Equalities have ub = lb = 0, rate limits are symmetric, obstacle levels have no upper bound.
         ub = -np.array(lbg)
+        NX, NU = self.nx, self.nu
         per_stage = NX * (DEGREE + 1) + NU + (obstacles.size1_out(0) if obstacles else 0)
         for k in range(self.config.N):
             start = k * per_stage + NX * (DEGREE + 1) + NU
@@ -111,6 +116,7 @@ class BaselineSolver:
 
     def _variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         a, N = self._arrays, self.config.N
+        NX, NU, STAGE = self.nx, self.nu, self.stage
         lb = np.full(N * STAGE + NX, -np.inf)
         ub = np.full(N * STAGE + NX, np.inf)
         for k in range(N + 1):
@@ -121,12 +127,11 @@ class BaselineSolver:
                 lb[s + NX : s + NX + NU], ub[s + NX : s + NX + NU] = a.u_lb, a.u_ub
         return lb, ub
 
-    @staticmethod
-    def _node(w: ca.SX, k: int) -> ca.SX:
-        return w[k * STAGE : k * STAGE + NX]
+    def _node(self, w: ca.SX, k: int) -> ca.SX:
+        return w[k * self.stage : k * self.stage + self.nx]
 
-    @staticmethod
-    def _unpack_stage(w: ca.SX, k: int) -> tuple[ca.SX, ca.SX, list[ca.SX]]:
+    def _unpack_stage(self, w: ca.SX, k: int) -> tuple[ca.SX, ca.SX, list[ca.SX]]:
+        NX, NU, STAGE = self.nx, self.nu, self.stage
         s = k * STAGE
         xc = [w[s + NX + NU + j * NX : s + NX + NU + (j + 1) * NX] for j in range(DEGREE)]
         return w[s : s + NX], w[s + NX : s + NX + NU], xc
@@ -136,14 +141,19 @@ class BaselineSolver:
         self._w_guess: np.ndarray | None = None
 
     def solve(self, x0: np.ndarray, x_ref: np.ndarray, u_prev: np.ndarray) -> SolveResult:
-        N = self.config.N
+        N, NX, NU = self.config.N, self.nx, self.nu
         x0 = np.asarray(x0, dtype=float).reshape(NX)
         x_ref = np.asarray(x_ref, dtype=float)
         u_prev = np.asarray(u_prev, dtype=float).reshape(NU)
-        if x_ref.shape != (N + 1, NX):
-            raise ValueError(f"x_ref must have shape {(N + 1, NX)}, got {x_ref.shape}")
+        if x_ref.shape != (N + 1, self.nr):
+            raise ValueError(f"x_ref must have shape {(N + 1, self.nr)}, got {x_ref.shape}")
         lbw, ubw = self._lbw.copy(), self._ubw.copy()
         lbw[:NX] = ubw[:NX] = x0
+        if self.config.reference == "path":  # the speed cap by position, per node
+            for k in range(N):
+                s = k * self.stage + NX
+                lo, hi = self._u_bounds(x_ref[k])
+                lbw[s : s + NU], ubw[s : s + NU] = np.ravel(lo), np.ravel(hi)
         guess = self._initial_guess(x0, x_ref, u_prev)
         start = time.perf_counter()
         sol = self._solver(
@@ -172,7 +182,7 @@ class BaselineSolver:
         )
 
     def _initial_guess(self, x0: np.ndarray, x_ref: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
-        N = self.config.N
+        N, NX, STAGE = self.config.N, self.nx, self.stage
         if self._w_guess is None:
             return self._cold_guess(x0, x_ref)
         old = self._w_guess
@@ -187,19 +197,25 @@ class BaselineSolver:
         """States on the reference and the reference speed: a cold start from rest at x0 with
         zero speed makes the KKT matrix nearly singular and costs IPOPT seconds of regularisation.
         """
-        N, a = self.config.N, self._arrays
-        nodes = x_ref.copy()
+        N, a, NX, NU, STAGE = self.config.N, self._arrays, self.nx, self.nu, self.stage
+        if self.config.reference == "path":  # x, y, yaw and s_bar of the path window
+            nodes = np.zeros((N + 1, NX))
+            nodes[:, :3], nodes[:, NX - 1] = x_ref[:, :3], x_ref[:, 4]
+        else:
+            nodes = x_ref.copy()
         nodes[0] = x0
         speed = np.linalg.norm(np.diff(x_ref[:, :2], axis=0), axis=1) / self.config.Ts
         speed = np.clip(speed, a.u_lb[0], a.u_ub[0])
         stages = np.zeros((N, STAGE))
         stages[:, :NX] = nodes[:-1]
         stages[:, NX] = speed
+        if self.config.reference == "path":
+            stages[:, NX + self.nu - 1] = np.clip(speed, 0.0, x_ref[:-1, 5])
         stages[:, NX + NU :] = np.tile(0.5 * (nodes[:-1] + nodes[1:]), DEGREE)
         return np.concatenate([stages.ravel(), nodes[-1]])
 
     def _split(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        N = self.config.N
+        N, NX, NU, STAGE = self.config.N, self.nx, self.nu, self.stage
         stages = w[: N * STAGE].reshape(N, STAGE)
         x_plan = np.vstack([stages[:, :NX], w[N * STAGE :][None, :]])
         return x_plan, stages[:, NX : NX + NU].copy()

@@ -10,6 +10,7 @@ from controller.model import CONTROLLER_MODELS, NU, NX, VehicleParams
 from controller.obstacles import Ellipse
 
 SOLVERS = ("baseline", "fast")
+REFERENCES = ("path", "time")  # progress along the path as an OCP state, or the paper's clock
 REGISTERED_SOLVERS: set[str] = set()  # added by controller.guidance.register_solver
 
 
@@ -36,6 +37,14 @@ class NmpcConfig:
     max_failures: int = 5  # consecutive failed solves before a controlled stop
     obstacles: tuple[Ellipse, ...] = ()  # keep-out ellipses (paper §3), none by default
     max_iter: int = 200  # IPOPT iteration cap of the baseline (a capped solve counts as failed)
+    reference: str = "path"  # "path": contouring formulation; "time": the paper's sample per step
+    allow_reverse: bool = False  # False: v_f >= 0 in the OCP (both formulations)
+    beta_max: float = _deg(60.0)  # |beta| bound in the OCP; a plant beyond it is stopped
+    contour_weight: float = 300.0  # path formulation: lateral error of the controlled point
+    lag_weight: float = 150.0  # path formulation: along-path error against the progress state
+    speed_weight: float = 20.0  # path formulation: (progress rate - planned speed at s)^2
+    standstill_steer_weight: float = 50.0  # extra omega^2 cost near v_f = 0 (no steering at rest)
+    progress_dv_max: float = 0.05  # per step change of the progress rate (m/s)
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, VehicleParams):
@@ -48,9 +57,14 @@ class NmpcConfig:
         _check_weights("Q", self.Q, NX)
         _check_weights("P", self.P, NX)
         _check_weights("R", self.R, NU)
-        for name in ("v_max", "omega_max", "dv_max", "domega_max"):
+        _check_choice("reference", self.reference, REFERENCES)
+        if not isinstance(self.allow_reverse, bool):
+            raise ValueError(f"NmpcConfig.allow_reverse must be a bool, got {self.allow_reverse!r}")
+        for name in ("contour_weight", "lag_weight", "speed_weight", "standstill_steer_weight"):
+            _check_weights(name, (getattr(self, name),), 1)
+        for name in ("v_max", "omega_max", "dv_max", "domega_max", "progress_dv_max"):
             _check_positive(name, getattr(self, name))
-        for name in ("gamma_max", "phi_max"):
+        for name in ("gamma_max", "phi_max", "beta_max"):
             value = getattr(self, name)
             _check_positive(name, value)
             if value >= math.pi / 2:

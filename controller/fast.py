@@ -19,8 +19,7 @@ import numpy as np
 from controller.config import NmpcConfig
 from controller.fast_qp import StructuredQp
 from controller.fast_stage import rk4
-from controller.model import NU, NX
-from controller.ocp import model_function
+from controller.ocp import dims, model_function
 from controller.solver_api import SolveResult
 
 HESSIANS = ("exact", "gauss-newton")
@@ -58,6 +57,7 @@ class FastSolver:
         self.config = config
         self.options = options or FastOptions()
         self.N = config.N
+        self.nx, self.nu, self.nr = dims(config)
         self._F = rk4(model_function(config), config.Ts, self.options.rk4_steps)
         self._qp = StructuredQp(
             config,
@@ -73,16 +73,18 @@ class FastSolver:
 
     def reset(self) -> None:
         self._x: np.ndarray | None = None  # (N+1, NX) primal guess
-        self._u = np.zeros((self.N, NU))
-        self._pi = np.zeros((self.N, NX))  # gap multipliers
+        self._u = np.zeros((self.N, self.nu))
+        self._pi = np.zeros((self.N, self.nx))  # gap multipliers
         self._mu = np.zeros((self.N + 1, self._qp.nh))  # obstacle multipliers
 
     def warm_start(self, x_plan: np.ndarray, u_plan: np.ndarray) -> None:
         """Start the next solve from a given plan (e.g. another solver's), multipliers zero."""
         x_plan = np.asarray(x_plan, dtype=float)
         u_plan = np.asarray(u_plan, dtype=float)
-        if x_plan.shape != (self.N + 1, NX) or u_plan.shape != (self.N, NU):
-            raise ValueError(f"warm_start needs ({self.N + 1}, {NX}) and ({self.N}, {NU}) plans")
+        if x_plan.shape != (self.N + 1, self.nx) or u_plan.shape != (self.N, self.nu):
+            raise ValueError(
+                f"warm_start needs ({self.N + 1}, {self.nx}) and ({self.N}, {self.nu}) plans"
+            )
         if not (_finite(x_plan) and _finite(u_plan)):
             raise ValueError("warm_start: the plan must be finite")
         self.reset()
@@ -147,9 +149,10 @@ class FastSolver:
         x0 = np.asarray(x0, dtype=float).reshape(-1)
         x_ref = np.asarray(x_ref, dtype=float)
         u_prev = np.asarray(u_prev, dtype=float).reshape(-1)
-        if x0.shape != (NX,) or u_prev.shape != (NU,) or x_ref.shape != (self.N + 1, NX):
+        nx, nu, nr = self.nx, self.nu, self.nr
+        if x0.shape != (nx,) or u_prev.shape != (nu,) or x_ref.shape != (self.N + 1, nr):
             raise ValueError(
-                f"FastSolver.solve needs x0 ({NX},), x_ref ({self.N + 1}, {NX}), u_prev ({NU},); "
+                f"FastSolver.solve needs x0 ({nx},), x_ref ({self.N + 1}, {nr}), u_prev ({nu},); "
                 f"got {x0.shape}, {x_ref.shape}, {u_prev.shape}"
             )
         return x0, x_ref, u_prev
@@ -167,7 +170,9 @@ class FastSolver:
         if self._x is not None and not (_finite(self._x) and _finite(self._u)):
             self.reset()
         ms = (time.perf_counter() - t0) * 1e3
-        return SolveResult(False, np.zeros(NU), np.zeros((0, NX)), np.zeros((0, NU)), status, ms, 0)
+        return SolveResult(
+            False, np.zeros(self.nu), np.zeros((0, self.nx)), np.zeros((0, self.nu)), status, ms, 0
+        )
 
 
 def _finite(a: np.ndarray) -> bool:

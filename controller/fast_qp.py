@@ -19,12 +19,8 @@ import numpy as np
 
 from controller.config import NmpcConfig
 from controller.fast_stage import obstacle_count, stage_function, terminal_function
-from controller.model import NU, NX
-from controller.ocp import ocp_arrays
+from controller.ocp import dims, input_bounds, ocp_arrays
 
-NZ = NX + NU  # QP stage state: model state and previous input
-NS = NZ + NU  # stage block: z_k, du_k
-NW = NX + NU  # (x, u): where the Lagrangian has curvature
 BIG_STEP = 1e4  # HPIPM boxes every variable; finite stand-in for "unbounded" (see _hpipm_options)
 
 
@@ -49,7 +45,11 @@ class StructuredQp:
     ) -> None:
         self.N = config.N
         self.nh = obstacle_count(config)
-        self.nv = self.N * NS + NZ
+        # QP stage state z = (x, previous input); stage block (z, du); curvature only in (x, u)
+        self.nx, self.nu, self.nr = dims(config)
+        self.nz = self.nx + self.nu
+        self.ns = self.nz + self.nu
+        self.nv = self.N * self.ns + self.nz
         self._arrays = ocp_arrays(config)
         self._build_assembly(config, rk4_steps, jit, eig_floor)
         self._build_duals()
@@ -61,10 +61,10 @@ class StructuredQp:
         assert self._solver.name_in()[:7] == ["h", "g", "a", "lba", "uba", "lbx", "ubx"]
 
     def _hpipm_options(self, mode: str, iter_max: int) -> dict:
-        N, nh = self.N, self.nh
+        N, nh, NU = self.N, self.nh, self.nu
         return {
             "N": N,
-            "nx": [NZ] * (N + 1),
+            "nx": [self.nz] * (N + 1),
             "nu": [NU] * N + [0],
             "ng": [NU] + [NU + nh] * (N - 1) + [nh],
             # with the default 1e8 the duals of the fake boxes spoil HPIPM's termination test
@@ -81,10 +81,13 @@ class StructuredQp:
     ) -> None:
         """One call per sample: the (compiled) stage map, then pure data movement into the QP."""
         N, nh, a = self.N, self.nh, self._arrays
+        NX, NU, NZ, NS = self.nx, self.nu, self.nz, self.ns
+        NW = NX + NU
         stage = _compiled(stage_function(config, rk4_steps, eig_floor), jit).map(N, "serial")
         terminal = terminal_function(config)
+        bounds = input_bounds(config)
         X, U = ca.SX.sym("X", NX, N + 1), ca.SX.sym("U", NU, N)
-        REF, p0 = ca.SX.sym("REF", NX, N + 1), ca.SX.sym("p0", NU)
+        REF, p0 = ca.SX.sym("REF", self.nr, N + 1), ca.SX.sym("p0", NU)
         MU = ca.SX.sym("MU", nh, N + 1)
         # stage outputs as placeholders: the SX part below only moves data
         Ak, Bk, Fk, Hk = (
@@ -100,7 +103,7 @@ class StructuredQp:
         h_blocks, a_rows, g, lba, uba, lbx, ubx = [], [], [], [], [], [], []
         for k in range(N):
             A_k, B_k = Ak[:, k * NX : (k + 1) * NX], Bk[:, k * NU : (k + 1) * NU]
-            h_blocks.append(_stage_hessian(Hk[:, k * NW : (k + 1) * NW]))
+            h_blocks.append(_stage_hessian(Hk[:, k * NW : (k + 1) * NW], NX, NU))
             row = ca.SX(NZ + NU + (nh if k else 0), self.nv)
             c = k * NS
             row[:NX, c : c + NX] = A_k
@@ -126,8 +129,9 @@ class StructuredQp:
             else:  # node 0 is fixed: the state in the feedback, p_0 = u_prev exactly
                 lbx += [ca.DM.zeros(NZ)]
                 ubx += [ca.DM.zeros(NZ)]
-            lbx.append(a.u_lb - U[:, k])
-            ubx.append(a.u_ub - U[:, k])
+            u_lb, u_ub = bounds(REF[:, k])
+            lbx.append(u_lb - U[:, k])
+            ubx.append(u_ub - U[:, k])
         h_blocks.append(ca.diagcat(HN, ca.SX(NU, NU)))
         last = ca.SX(nh, self.nv)
         last[:, N * NS : N * NS + NX] = JN
@@ -168,7 +172,7 @@ class StructuredQp:
         Gap multipliers from the stationarity of the state rows, backwards:
         pi_{k-1} = (Hw + g + lam_x)_{x_k} + A_k' pi_k + J_k' mu_k, k = N .. 1.
         """
-        N, nh = self.N, self.nh
+        N, nh, NX, NS, NZ = self.N, self.nh, self.nx, self.ns, self.nz
         H = ca.MX.sym("h", self.h_sp)
         g, w, lam_x = (ca.MX.sym(n, self.nv) for n in ("g", "w", "lam_x"))
         lam_a = ca.MX.sym("lam_a", self.na)
@@ -215,7 +219,7 @@ class StructuredQp:
     def solve(self, dx0: np.ndarray) -> QpSolution | None:
         """Feedback: fix node 0 (state step dx0, previous input unchanged) and solve."""
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
-        lbx[:NX] = ubx[:NX] = dx0
+        lbx[: self.nx] = ubx[: self.nx] = dx0
         args = self._args
         # positional call: the keyword path costs ~0.2 ms of Python per solve
         sol = dict(
@@ -251,7 +255,7 @@ class StructuredQp:
         return QpSolution(out[0].T, out[1].T, out[2].T, out[3].T, iterations)
 
     def _obstacle_rows(self) -> np.ndarray:
-        N, nh = self.N, self.nh
+        N, nh, NZ, NU = self.N, self.nh, self.nz, self.nu
         rows = []
         offset = NZ + NU  # stage 0: gaps + rate rows
         for _k in range(1, N):
@@ -271,10 +275,11 @@ def _compiled(f: ca.Function, jit: bool) -> ca.Function:
     )
 
 
-def _stage_hessian(h: ca.SX) -> ca.SX:
+def _stage_hessian(h: ca.SX, nx: int, nu: int) -> ca.SX:
     """Place the (x, u) Lagrangian Hessian into the (x, p, u) stage block (p has no curvature)."""
-    block = ca.SX(NS, NS)
-    ix = list(range(NX)) + list(range(NZ, NS))
+    nz = nx + nu
+    block = ca.SX(nz + nu, nz + nu)
+    ix = list(range(nx)) + list(range(nz, nz + nu))
     for i, bi in enumerate(ix):
         for j, bj in enumerate(ix):
             block[bi, bj] = h[i, j]

@@ -11,14 +11,13 @@ from __future__ import annotations
 import casadi as ca
 
 from controller.config import NmpcConfig
-from controller.model import NU, NX
-from controller.ocp import model_function, obstacle_function, stage_cost, terminal_cost
+from controller.ocp import dims, model_function, obstacle_function, stage_cost, terminal_cost
 
 
 def rk4(f: ca.Function, Ts: float, steps: int) -> ca.Function:
     """Explicit RK4 over one sample with `steps` substeps, input held constant."""
-    x = ca.SX.sym("x", NX)
-    u = ca.SX.sym("u", NU)
+    x = ca.SX.sym("x", f.size1_in(0))
+    u = ca.SX.sym("u", f.size1_in(1))
     h = Ts / steps
     xk = x
     for _ in range(steps):
@@ -63,8 +62,9 @@ def stage_function(config: NmpcConfig, rk4_steps: int, eig_floor: float) -> ca.F
     F = rk4(model_function(config), config.Ts, rk4_steps)
     cost = stage_cost(config)
     nh = obstacle_count(config)
-    x, u, r = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("r", NX)
-    pi, mu = ca.SX.sym("pi", NX), ca.SX.sym("mu", nh)
+    nx, nu, nr = dims(config)
+    x, u, r = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("r", nr)
+    pi, mu = ca.SX.sym("pi", nx), ca.SX.sym("mu", nh)
     h = _obstacles(config, x)
     x_next = F(x, u)
     lagrangian = cost(x, r, u) + ca.dot(pi, x_next) + ca.dot(mu, h)
@@ -89,7 +89,8 @@ def terminal_function(config: NmpcConfig) -> ca.Function:
     """(x, mu, r) -> (Hess_x L_N, grad_x V, h, dh/dx) at the last node."""
     cost = terminal_cost(config)
     nh = obstacle_count(config)
-    x, r, mu = ca.SX.sym("x", NX), ca.SX.sym("r", NX), ca.SX.sym("mu", nh)
+    nx, _, nr = dims(config)
+    x, r, mu = ca.SX.sym("x", nx), ca.SX.sym("r", nr), ca.SX.sym("mu", nh)
     h = _obstacles(config, x)
     lagrangian = cost(x, r) + ca.dot(mu, h)
     return ca.Function(

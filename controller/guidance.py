@@ -5,11 +5,18 @@ window, calls the selected NMPC solver and applies the failure policy: a failed 
 solve never yields a command; the shifted previous plan is used instead (flagged), and after
 `max_failures` consecutive failures the controller commands a controlled stop (latched until
 reset): v_f and the rates ramped to 0 within the per-step rate limits.
+
+With the path formulation (NmpcConfig.reference = "path") the guidance also tracks the
+controlled point's own progress s along the path: it is measured each sample by projecting onto
+the path near the previous progress (never more than a few metres ahead, so nothing is skipped)
+and is node 0 of the OCP's progress state. A trailer articulation beta outside the controller's
+range (or a jackknifed plant beyond ±pi/2) is a controlled stop with a logged reason.
 """
 
 from __future__ import annotations
 
 import importlib
+import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -19,8 +26,11 @@ import numpy as np
 from controller.config import REGISTERED_SOLVERS, NmpcConfig
 from controller.model import NU, NX, STATE_NAMES, plant_to_controller
 from controller.ocp import ocp_arrays, reference_window
+from controller.path_table import PathTable
 from controller.reference import ReferencePath
 from controller.solver_api import NmpcSolver, SolveResult
+
+log = logging.getLogger(__name__)
 
 # Solvers by name, "module:callable(config) -> NmpcSolver", imported on first use.
 SOLVER_REGISTRY: dict[str, str | Callable[[NmpcConfig], NmpcSolver]] = {
@@ -33,6 +43,9 @@ YAW_LIMIT = 1e3  # rad; the unwrapped yaw of a plausible run stays far below
 ANGLE_LIMIT = math.pi / 2  # rad; |gamma|, |beta|, |phi| at or beyond this are not physical
 
 MODE_NMPC, MODE_FALLBACK, MODE_STOP = "nmpc", "fallback", "stop"
+BETA, BETA_MARGIN = 4, math.radians(5.0)  # a plant beta this far beyond beta_max is stopped
+PROGRESS_BACK = 0.5  # m; the measured progress may fall back this much (noise, settling)
+PROGRESS_AHEAD = 1.0  # m beyond what the fastest vehicle covers in one sample
 
 
 def register_solver(name: str, factory: Callable[[NmpcConfig], NmpcSolver]) -> None:
@@ -67,6 +80,7 @@ class Command:
     consecutive_failures: int
     x_plan: np.ndarray  # (N+1, NX) plan in the controller model's state (NaN if none)
     u_plan: np.ndarray  # (N, NU)
+    progress: float = math.nan  # path formulation: measured progress s of the controlled point (m)
 
     @property
     def fallback(self) -> bool:
@@ -90,8 +104,9 @@ class Guidance:
         if not np.all(np.isfinite(states)):
             raise ValueError("reference contains non-finite values")
         self.reference = states
+        self.path = PathTable.from_states(states, config.Ts) if config.reference == "path" else None
         self.solver = solver if solver is not None else make_solver(config)
-        self._du_max = ocp_arrays(config).du_max
+        self._du_max = ocp_arrays(config).du_max[:NU]
         self.reset()
 
     def reset(self) -> None:
@@ -102,33 +117,103 @@ class Guidance:
         self._plan_age = 0
         self.failures = 0
         self.stopping = False
+        self.stop_reason = ""
+        self.progress: float | None = None  # path formulation: s of the controlled point
+        self._s_plan: np.ndarray | None = None  # progress of the last accepted plan's nodes
+        self._vs_last = 0.0  # progress rate of the last command
 
     def step(self, x_plant: np.ndarray, t: int, u_applied: np.ndarray | None = None) -> Command:
         """Command for step t from the plant's trailer-aware state [x_t, y_t, theta_r, gamma, beta, phi].
 
         u_applied: the command actually in force (default: our own last command), for Δu₀.
         """
-        x = validate_plant_state(x_plant)
+        x = np.asarray(x_plant, dtype=float) if np.shape(x_plant) == (NX,) else x_plant
+        beta_reason = self._beta_out_of_range(x)
+        if beta_reason:  # a jackknifing plant is a fault to stop on, not a bad message
+            x = np.array(x, dtype=float)
+            x[BETA] = 0.0
+        x = validate_plant_state(x)
         if not isinstance(t, int | np.integer) or isinstance(t, bool) or t < 0:
             raise ValueError(f"step index must be an integer >= 0, got {t!r}")
         if u_applied is not None:
             self.u_last = validate_input(u_applied, "u_applied")
+        if beta_reason and not self.stopping:
+            self._latch_stop(beta_reason)
         if self.stopping:
-            return self._stop(int(t), "stopping (latched)", 0.0, 0)
+            return self._stop(int(t), f"stopping (latched): {self.stop_reason}", 0.0, 0)
         z = plant_to_controller(self.config.vehicle, self.config.model, x)
-        window = reference_window(self.reference, int(t), self.config.N)
-        z[2] += (
-            2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))
-        )  # yaw on the path's branch
-        result = self._solve(z, window)
+        if self.path is None:
+            window = reference_window(self.reference, int(t), self.config.N)
+            z[2] += 2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))  # path's branch
+            result = self._solve(z, window, self.u_last.copy())
+        else:
+            result = self._solve_on_path(z)
         if result.ok:
             return self._accept(int(t), result)
         return self._fail(int(t), result)
 
+    def _beta_out_of_range(self, x: object) -> str:
+        """Why the plant's beta is beyond what the controller handles, or ''."""
+        if not isinstance(x, np.ndarray) or x.shape != (NX,) or not np.isfinite(x[BETA]):
+            return ""  # validate_plant_state names the problem
+        beta = float(x[BETA])
+        limit = ANGLE_LIMIT
+        if self.config.reference == "path":
+            limit = min(limit, self.config.beta_max + BETA_MARGIN)
+        if abs(beta) < limit:
+            return ""
+        return (
+            f"plant beta {math.degrees(beta):.1f} deg beyond the controller's range "
+            f"±{math.degrees(limit):.1f} deg (jackknife)"
+        )
+
+    def _latch_stop(self, reason: str) -> None:
+        self.stopping, self.stop_reason = True, reason
+        log.warning("controlled stop: %s", reason)
+
+    # -- path formulation -------------------------------------------------------------------
+    def _solve_on_path(self, z: np.ndarray) -> SolveResult:
+        path, N, Ts = self.path, self.config.N, self.config.Ts
+        assert path is not None
+        if self.progress is None:  # first engagement: the start region only
+            lo, hi = 0.0, min(path.length, PROGRESS_AHEAD + self.config.v_max * Ts)
+        else:
+            lo = max(0.0, self.progress - PROGRESS_BACK)
+            hi = min(path.length, self.progress + PROGRESS_AHEAD + self.config.v_max * Ts)
+        s0, _ = path.project(z[:2], lo, hi)
+        s0 = max(s0, self.progress or 0.0)  # progress never goes back: no lap twice
+        self.progress = s0
+        if self._s_plan is None:
+            s_bar = s0 + np.arange(N + 1) * Ts * float(path.speed_cap(s0))
+        else:
+            ahead = self._s_plan[1:]
+            s_bar = np.concatenate([ahead, ahead[-1:] + (ahead[-1] - ahead[-2])])
+            s_bar = np.maximum.accumulate(np.maximum(s_bar, s0))
+            s_bar[0] = s0
+        window = path.parameters(s_bar)
+        z[2] += 2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))  # path's branch
+        x0 = np.append(z, s0)
+        # the progress rate is virtual: never let it start above what the cap allows
+        self._vs_last = min(self._vs_last, float(window[0, 5]) + self.config.progress_dv_max)
+        result = self._solve(x0, window, np.append(self.u_last, self._vs_last))
+        if not result.ok or result.x_plan.shape[1] != NX + 1:
+            return result
+        self._s_plan = result.x_plan[:, NX].copy()
+        self._vs_last = float(result.u[NU])
+        return SolveResult(
+            True,
+            result.u[:NU].copy(),
+            result.x_plan[:, :NX].copy(),
+            result.u_plan[:, :NU].copy(),
+            result.status,
+            result.solve_ms,
+            result.iterations,
+        )
+
     # -- policy ---------------------------------------------------------------------------
-    def _solve(self, z: np.ndarray, window: np.ndarray) -> SolveResult:
+    def _solve(self, z: np.ndarray, window: np.ndarray, u_prev: np.ndarray) -> SolveResult:
         try:
-            result = self.solver.solve(z, window, self.u_last.copy())
+            result = self.solver.solve(z, window, u_prev)
         except (RuntimeError, ArithmeticError, ValueError) as exc:
             return _failed(f"solver error: {exc}", self.config.N)
         finite = all(np.all(np.isfinite(a)) for a in (result.u, result.x_plan, result.u_plan))
@@ -143,7 +228,7 @@ class Guidance:
     def _fail(self, t: int, result: SolveResult) -> Command:
         self.failures += 1
         if self.failures >= self.config.max_failures or self._plan is None:
-            self.stopping = True
+            self._latch_stop(f"{self.failures} failed solve(s): {result.status}")
             return self._stop(
                 t,
                 f"stop after {self.failures} failure(s): {result.status}",
@@ -182,6 +267,7 @@ class Guidance:
             self.failures,
             r.x_plan,
             r.u_plan,
+            math.nan if self.progress is None else self.progress,
         )
 
 

@@ -1,8 +1,16 @@
 """The optimal control problem shared by every solver: weights, bounds, costs, reference windows.
 
-Paper §4 as the authors coded it: stage cost (x - x_ref)' Q (x - x_ref) + u' R u (u_ref = 0),
-terminal cost with P, bounds on gamma and phi for nodes 1..N (node 0 is the measurement), input
-bounds and per-step rate limits with Δu_0 taken against the last applied command.
+Two formulations (NmpcConfig.reference):
+- "time", paper §4 as the authors coded it: stage cost (x - x_ref)' Q (x - x_ref) + u' R u
+  (u_ref = 0) against the reference sample t + i at node i, terminal cost with P.
+- "path" (model-predictive contouring): the state gains the progress s along the path, the input
+  its rate v_s. Each node gets the path linearised at a guessed progress s_bar (point, yaw,
+  curvature, speed cap; controller/path_table.py); the cost penalises the contouring (lateral) and
+  lag (along-path) errors of the controlled point, the yaw error, the angles, and v_s against the
+  planned speed at s, which is also its upper bound: speed by position, never by the clock.
+Both: bounds on gamma, beta and phi for nodes 1..N (node 0 is the measurement), input bounds
+(v_f >= 0 unless reversing is allowed) and per-step rate limits with Δu_0 against the last
+applied command.
 """
 
 from __future__ import annotations
@@ -14,8 +22,19 @@ import numpy as np
 
 from controller.config import NmpcConfig
 from controller.model import NU, NX, body_positions, controller_dynamics
+from controller.path_table import NR
 
-GAMMA, PHI = 3, 5  # indices of the bounded angles in both controller models' states
+GAMMA, BETA, PHI = 3, 4, 5  # indices of the bounded angles in both controller models' states
+PROGRESS, PROGRESS_RATE = NX, NU  # indices of s (state) and v_s (input), path formulation
+PATH_VF_WEIGHT = 1.0  # v_f^2 weight of the path formulation (the paper's 25 holds the vehicle back)
+STANDSTILL_SPEED = 0.2  # m/s; below about this speed steering costs extra (path formulation)
+
+
+def dims(config: NmpcConfig) -> tuple[int, int, int]:
+    """(state, input, per-node reference) sizes of the configured formulation."""
+    if config.reference == "path":
+        return NX + 1, NU + 1, NR
+    return NX, NU, NX
 
 
 @dataclass(frozen=True)
@@ -25,58 +44,124 @@ class OcpArrays:
     Q: np.ndarray  # (NX,) diagonal
     P: np.ndarray  # (NX,)
     R: np.ndarray  # (NU,)
-    x_lb: np.ndarray  # (NX,) bounds for nodes 1..N (node 0 is free: it is fixed by x0)
+    x_lb: np.ndarray  # (nx,) bounds for nodes 1..N (node 0 is free: it is fixed by x0)
     x_ub: np.ndarray
-    u_lb: np.ndarray  # (NU,)
+    u_lb: np.ndarray  # (nu,); the path formulation's v_s cap comes per node (input_bounds)
     u_ub: np.ndarray
-    du_max: np.ndarray  # (NU,) per-step |u_k - u_{k-1}|, with u_{-1} the last applied command
+    du_max: np.ndarray  # (nu,) per-step |u_k - u_{k-1}|, with u_{-1} the last applied command
 
 
 def ocp_arrays(config: NmpcConfig) -> OcpArrays:
     x_ub = np.full(NX, np.inf)
     x_ub[GAMMA], x_ub[PHI] = config.gamma_max, config.phi_max
+    if config.reference == "path":  # the time formulation stays exactly the paper's
+        x_ub[BETA] = config.beta_max
     u_ub = np.array([config.v_max, config.omega_max, config.omega_max])
+    u_lb = -u_ub
+    if not config.allow_reverse:
+        u_lb[0] = 0.0
+    du_max = np.array([config.dv_max, config.domega_max, config.domega_max])
+    x_lb = -x_ub
+    if config.reference == "path":  # s is free; 0 <= v_s <= cap (cap per node)
+        x_lb, x_ub = np.append(x_lb, -np.inf), np.append(x_ub, np.inf)
+        u_lb, u_ub = np.append(u_lb, 0.0), np.append(u_ub, config.v_max)
+        du_max = np.append(du_max, config.progress_dv_max)
     return OcpArrays(
         Q=np.asarray(config.Q, dtype=float),
         P=np.asarray(config.P, dtype=float),
         R=np.asarray(config.R, dtype=float),
-        x_lb=-x_ub,
+        x_lb=x_lb,
         x_ub=x_ub,
-        u_lb=-u_ub,
+        u_lb=u_lb,
         u_ub=u_ub,
-        du_max=np.array([config.dv_max, config.domega_max, config.domega_max]),
+        du_max=du_max,
     )
 
 
 def model_function(config: NmpcConfig) -> ca.Function:
-    """f(x, u) of the configured controller model (trailer-aware or tractor-only)."""
-    return controller_dynamics(config.vehicle, config.model)
+    """f(x, u) of the configured controller model (trailer-aware or tractor-only), with
+    ds/dt = v_s appended in the path formulation."""
+    f = controller_dynamics(config.vehicle, config.model)
+    if config.reference != "path":
+        return f
+    x, u = ca.SX.sym("x", NX + 1), ca.SX.sym("u", NU + 1)
+    xdot = ca.vertcat(f(x[:NX], u[:NU]), u[NU])
+    return ca.Function("f_path", [x, u], [xdot], ["x", "u"], ["xdot"])
+
+
+def input_bounds(config: NmpcConfig) -> ca.Function:
+    """(r) -> (u_lb, u_ub) of one node: constant, except the path formulation's v_s cap r[5]."""
+    a = ocp_arrays(config)
+    nr = dims(config)[2]
+    r = ca.SX.sym("r", nr)
+    ub = ca.SX(ca.DM(a.u_ub))
+    if config.reference == "path":
+        ub[PROGRESS_RATE] = ca.fmin(ca.fmax(r[5], 0.0), config.v_max)
+    return ca.Function("u_bounds", [r], [ca.DM(a.u_lb), ub], ["r"], ["lb", "ub"])
+
+
+def _path_errors(x: ca.SX, r: ca.SX) -> ca.SX:
+    """[contouring, lag, yaw] errors of the controlled point against the linearised path."""
+    px, py, yaw, kappa, s_bar = r[0], r[1], r[2], r[3], r[4]
+    dx, dy = x[0] - px, x[1] - py
+    ds = x[PROGRESS] - s_bar
+    contour = -ca.sin(yaw) * dx + ca.cos(yaw) * dy
+    lag = ca.cos(yaw) * dx + ca.sin(yaw) * dy - ds
+    return ca.vertcat(contour, lag, x[2] - (yaw + kappa * ds))
+
+
+def _path_state_cost(config: NmpcConfig, weights: np.ndarray, x: ca.SX, r: ca.SX) -> ca.SX:
+    e = _path_errors(x, r)
+    angles = x[GAMMA : PHI + 1]
+    return (
+        config.contour_weight * e[0] ** 2
+        + config.lag_weight * e[1] ** 2
+        + weights[2] * e[2] ** 2
+        + ca.dot(weights[GAMMA : PHI + 1] * angles, angles)
+    )
 
 
 def stage_cost(config: NmpcConfig) -> ca.Function:
-    """l(x, x_ref, u) = (x - x_ref)' Q (x - x_ref) + u' R u."""
+    """time: l = (x - x_ref)' Q (x - x_ref) + u' R u; path: see the module docstring."""
     a = ocp_arrays(config)
-    x, xr, u = ca.SX.sym("x", NX), ca.SX.sym("x_ref", NX), ca.SX.sym("u", NU)
-    e = x - xr
-    cost = ca.dot(a.Q * e, e) + ca.dot(a.R * u, u)
+    nx, nu, nr = dims(config)
+    x, xr, u = ca.SX.sym("x", nx), ca.SX.sym("x_ref", nr), ca.SX.sym("u", nu)
+    if config.reference == "path":
+        omega = u[1:NU]
+        calm = STANDSTILL_SPEED**2 / (STANDSTILL_SPEED**2 + u[0] ** 2)
+        cost = (
+            _path_state_cost(config, a.Q, x, xr)
+            + config.speed_weight * (u[PROGRESS_RATE] - xr[5]) ** 2
+            + PATH_VF_WEIGHT * (u[0] - xr[5]) ** 2  # light: the lag cost sets v_f in turns
+            + ca.dot(a.R[1:] * omega, omega)
+            + config.standstill_steer_weight * calm * ca.dot(omega, omega)
+        )
+    else:
+        e = x - xr
+        cost = ca.dot(a.Q * e, e) + ca.dot(a.R * u, u)
     return ca.Function("l", [x, xr, u], [cost], ["x", "x_ref", "u"], ["l"])
 
 
 def terminal_cost(config: NmpcConfig) -> ca.Function:
-    """V(x, x_ref) = (x - x_ref)' P (x - x_ref)."""
+    """V(x, x_ref) = (x - x_ref)' P (x - x_ref), or the path errors weighted alike."""
     p = ocp_arrays(config).P
-    x, xr = ca.SX.sym("x", NX), ca.SX.sym("x_ref", NX)
-    e = x - xr
-    return ca.Function("V", [x, xr], [ca.dot(p * e, e)], ["x", "x_ref"], ["V"])
+    nx, _, nr = dims(config)
+    x, xr = ca.SX.sym("x", nx), ca.SX.sym("x_ref", nr)
+    if config.reference == "path":
+        cost = _path_state_cost(config, p, x, xr)
+    else:
+        e = x - xr
+        cost = ca.dot(p * e, e)
+    return ca.Function("V", [x, xr], [cost], ["x", "x_ref"], ["V"])
 
 
 def obstacle_function(config: NmpcConfig) -> ca.Function | None:
     """h(x) >= 0 for every (obstacle, body) pair, or None without obstacles."""
     if not config.obstacles:
         return None
-    x = ca.SX.sym("x", NX)
+    x = ca.SX.sym("x", dims(config)[0])
     bodies = body_positions(config.vehicle, config.model)
-    levels = [o.level(bodies[b](x)) for o in config.obstacles for b in o.bodies]
+    levels = [o.level(bodies[b](x[:NX])) for o in config.obstacles for b in o.bodies]
     return ca.Function("h_obstacles", [x], [ca.vertcat(*levels)], ["x"], ["h"])
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from controller.model import NX, VehicleParams
 
 STRAIGHT, TURN = "straight", "turn"
+FOLLOW_SPACING = 0.05  # m; candidate spacing of ReferencePath.follow's search
 
 
 def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -151,6 +152,51 @@ class ReferencePath:
         if not np.all(np.isfinite(best_d)):
             raise ValueError("nearest: some points have no path part within the window")
         return {"s": out_s, "cross": out_cross, "label": out_label.astype(str)}
+
+    def follow(self, points: np.ndarray, back: float = 1.0, ahead: float = 1.0) -> dict:
+        """Nearest path point of each xy point of a *driven track*, following its own progress.
+
+        Point i searches [s_{i-1} - back, s_{i-1} + (distance driven since i-1) + ahead], so a
+        point lagging any distance behind the clock is measured where it is, a turn is never cut
+        to the next row, and nothing raises. The first point searches from the path start.
+        Returns `s`, signed `cross` track (left > 0) and `label` like `nearest`.
+        """
+        points = np.atleast_2d(np.asarray(points, dtype=float))
+        s_dense, xy_dense = self.points_every(FOLLOW_SPACING)
+        offsets = np.concatenate([[0.0], np.cumsum([seg.length for seg in self.segments])])
+        seg_of = np.clip(
+            np.searchsorted(offsets, s_dense, side="right") - 1, 0, len(self.segments) - 1
+        )
+        out_s, out_cross = np.zeros(len(points)), np.zeros(len(points))
+        out_label = np.empty(len(points), dtype=object)
+        s_prev = 0.0
+        p_prev = points[0] if len(points) else np.zeros(2)
+        for i, p in enumerate(points):
+            driven = float(np.linalg.norm(p - p_prev))
+            lo, hi = max(0.0, s_prev - back), s_prev + driven + ahead
+            a, b = np.searchsorted(s_dense, lo), np.searchsorted(s_dense, hi, side="right")
+            a, b = min(a, len(s_dense) - 1), max(b, min(a, len(s_dense) - 1) + 1)
+            j = a + int(np.argmin(np.linalg.norm(xy_dense[a:b] - p, axis=1)))
+            seg = self.segments[seg_of[j]]
+            s_local, lateral = seg.project(p[None, :])
+            out_s[i] = float(np.clip(offsets[seg_of[j]] + s_local[0], lo, max(lo, hi)))
+            out_cross[i], out_label[i] = lateral[0], seg.label
+            s_prev, p_prev = max(s_prev, float(out_s[i])), p
+        return {"s": out_s, "cross": out_cross, "label": out_label.astype(str)}
+
+    def points_every(self, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+        """(s, xy) of points at most `spacing` apart along the whole path (segment ends included)."""
+        s_all, xy_all, offset = [], [], 0.0
+        for seg in self.segments:
+            n = max(1, math.ceil(seg.length / spacing))
+            s = np.linspace(0.0, seg.length, n + 1)[:-1]
+            s_all.append(offset + s)
+            xy_all.append(seg.point(s))
+            offset += seg.length
+        last = self.segments[-1]
+        s_all.append(np.array([offset]))
+        xy_all.append(last.point(np.array([last.length])))
+        return np.concatenate(s_all), np.vstack(xy_all)
 
 
 def sample_path(segments: list[Segment], Ts: float) -> ReferencePath:

@@ -1,12 +1,16 @@
 """In-process closed loop: the NMPC guidance against the plant FMU through fmpy, no middleware.
 
 Lockstep at Ts: at step k the plant state x(k·Ts) goes to the guidance, whose command is applied
-over [k·Ts, (k+1)·Ts]. The run covers the reference and a short tail so the vehicle comes to a stop.
+over [k·Ts, (k+1)·Ts] (held at zero while an operator stop holds, sil/operator_events.py; the
+guidance is told what was applied). The time formulation runs the reference plus a short tail; the
+path formulation runs until the path is finished and the vehicle stands (or a controlled stop),
+within a budget for slow speeds, stops and approaches.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -18,8 +22,11 @@ from controller.guidance import Command, Guidance
 from controller.model import STATE_NAMES, controller_to_plant, plant_to_controller
 from controller.reference import ReferencePath
 from sil.metrics import compute_metrics
+from sil.operator_events import OperatorStop, StartOffset, held_command, total_hold_s
 
 STOP_TAIL_S = 3.0  # run on after the reference ends so the final stop is part of the log
+APPROACH_BUDGET_S = 40.0  # path formulation: extra time for off-path starts and recoveries
+STANDING_S = 1.0  # path formulation: the run ends after standing this long at the end or stopped
 
 
 class Plant(Protocol):
@@ -29,11 +36,28 @@ class Plant(Protocol):
     def outputs(self) -> dict[str, float]: ...
 
 
-def start_state(config: NmpcConfig, reference: ReferencePath) -> np.ndarray:
-    """At rest, straight, with the *controlled* point (trailer or front axle) on the path start."""
+def start_state(
+    config: NmpcConfig, reference: ReferencePath, start: StartOffset | None = None
+) -> np.ndarray:
+    """At rest with the *controlled* point (trailer or front axle) on the path start, straight;
+    or moved by a start offset (lateral, heading, articulation)."""
     z = np.zeros(len(STATE_NAMES))
-    z[0:2], z[2] = reference.xy[0], reference.yaw[0]
+    point, z[2], z[4] = (start or StartOffset()).apply(reference.xy[0], float(reference.yaw[0]))
+    z[0:2] = point
     return controller_to_plant(config.vehicle, config.model, z)
+
+
+def default_steps(
+    config: NmpcConfig, reference: ReferencePath, stops: tuple[OperatorStop, ...] = ()
+) -> int:
+    """The reference and a stop tail; for the path formulation also time for a slower speed
+    cap, the operator stops and an approach (the run ends early once the path is done)."""
+    nominal = len(reference) + round(STOP_TAIL_S / config.Ts)
+    if config.reference != "path":
+        return nominal
+    slower = max(1.0, float(np.max(reference.speed)) / config.v_max)
+    budget = len(reference) * slower + (total_hold_s(stops) + APPROACH_BUDGET_S) / config.Ts
+    return math.ceil(budget) + round(STOP_TAIL_S / config.Ts)
 
 
 @dataclass
@@ -48,8 +72,17 @@ class ClosedLoopLog:
     status: list[str] = field(default_factory=list)
     solve_ms: list[float] = field(default_factory=list)
     iterations: list[int] = field(default_factory=list)
+    applied: list[np.ndarray] = field(default_factory=list)  # what reached the plant
+    progress: list[float] = field(default_factory=list)  # the guidance's s (NaN: time formulation)
 
-    def record(self, t: float, x: np.ndarray, outputs: dict[str, float], cmd: Command) -> None:
+    def record(
+        self,
+        t: float,
+        x: np.ndarray,
+        outputs: dict[str, float],
+        cmd: Command,
+        applied: np.ndarray | None = None,
+    ) -> None:
         self.time.append(t)
         self.state.append(x)
         self.front_xy.append((outputs["x_f"], outputs["y_f"]))
@@ -58,6 +91,8 @@ class ClosedLoopLog:
         self.status.append(cmd.status)
         self.solve_ms.append(cmd.solve_ms)
         self.iterations.append(cmd.iterations)
+        self.applied.append(cmd.u if applied is None else applied)
+        self.progress.append(cmd.progress)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
@@ -69,6 +104,8 @@ class ClosedLoopLog:
             "status": np.array(self.status, dtype=str),
             "solve_ms": np.array(self.solve_ms),
             "iterations": np.array(self.iterations),
+            "applied": np.array(self.applied).reshape(-1, 3),
+            "progress": np.array(self.progress, dtype=float),
         }
 
 
@@ -78,27 +115,42 @@ def run_closed_loop(
     plant: Plant,
     steps: int | None = None,
     guidance: Guidance | None = None,
+    stops: tuple[OperatorStop, ...] = (),
 ) -> ClosedLoopLog:
-    """Run `steps` samples (default: the reference plus a stop tail); the plant must be at its start."""
+    """Run `steps` samples (default: default_steps); the plant must be at its start."""
     if abs(reference.Ts - config.Ts) > 1e-12:
         raise ValueError(f"reference Ts {reference.Ts} differs from the NMPC's Ts {config.Ts}")
-    total = len(reference) + round(STOP_TAIL_S / config.Ts) if steps is None else steps
+    total = default_steps(config, reference, stops) if steps is None else steps
     if not isinstance(total, int) or total < 1:
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
     guidance = guidance or Guidance(config, reference)
     log = ClosedLoopLog()
+    applied = np.zeros(3)
+    standing = 0
     for k in range(total):
         x = plant.state()
-        cmd = guidance.step(x, k)
-        log.record(k * config.Ts, x, plant.outputs(), cmd)
-        plant.set_inputs(*(float(v) for v in cmd.u))
+        cmd = guidance.step(x, k, u_applied=applied)
+        applied = held_command(stops, k * config.Ts, cmd.u)
+        log.record(k * config.Ts, x, plant.outputs(), cmd, applied)
+        plant.set_inputs(*(float(v) for v in applied))
         plant.do_step(config.Ts)
+        standing = standing + 1 if _at_rest_and_done(guidance, applied) else 0
+        if steps is None and standing * config.Ts >= STANDING_S:
+            break
     return log
+
+
+def _at_rest_and_done(guidance: Guidance, applied: np.ndarray) -> bool:
+    """Path formulation: standing still at the path end, or after a controlled stop."""
+    if guidance.path is None or abs(float(applied[0])) > 1e-9:
+        return False
+    done = guidance.progress is not None and guidance.progress >= guidance.path.length - 0.05
+    return done or guidance.stopping
 
 
 def metrics_for(log: ClosedLoopLog, reference: ReferencePath) -> dict:
     arrays = log.arrays()
-    failures = int(np.sum(arrays["mode"] != "nmpc"))
+    failures = int(np.sum(arrays["mode"] != "nmpc"))  # also counts held / stopping samples
     return compute_metrics(
         reference,
         arrays["time"],

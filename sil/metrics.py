@@ -2,7 +2,10 @@
 
 World frame (the paper's): e_x, e_y = trailer position - time-indexed reference sample.
 Path frame: cross-track (signed, left > 0) and along-track (arc length) error against the nearest
-path point. Samples are split by the reference label (straight / turn); "mid-row" straight samples
+path point, found by following the trailer's own progress (ReferencePath.follow), so any lag is
+measured, never clipped; `missed_m` is the path length the trailer never came within
+`COVER_RADIUS` of, `completed` the covered fraction (over every logged sample, also after the
+reference's time span). Samples are split by the reference label (straight / turn); "mid-row" straight samples
 are at least `settle_s` from any turn and from the path ends; "settled" excludes the first
 `settle_s` and the final stop (the last `stop_s` of the reference and any time after it).
 """
@@ -10,8 +13,12 @@ are at least `settle_s` from any turn and from the path ends; "settled" excludes
 from __future__ import annotations
 
 import numpy as np
+import shapely
 
 from controller.reference import STRAIGHT, TURN, ReferencePath
+
+COVER_RADIUS = 0.5  # m; a path point counts as covered once the trailer came this close
+COVER_SPACING = 0.05  # m; path points checked for coverage
 
 METRIC_KEYS = {
     "tracking": {
@@ -22,7 +29,14 @@ METRIC_KEYS = {
             "ex_max",
             "ex_max_settled",
         ),
-        "path": ("cross_track_straight_max", "cross_track_turn_max", "along_track_max"),
+        "path": (
+            "cross_track_straight_mid_max",
+            "cross_track_straight_max",
+            "cross_track_turn_max",
+            "along_track_max",
+            "missed_m",
+            "completed",
+        ),
     },
     "timing": ("solve_ms", "failures"),
 }
@@ -42,10 +56,16 @@ def errors(reference: ReferencePath, time: np.ndarray, trailer_xy: np.ndarray) -
         raise ValueError("logged time / positions contain non-finite values")
     k = np.rint(time / reference.Ts).astype(int)
     inside = (k >= 0) & (k < len(reference))
+    near_all = reference.follow(xy) if len(xy) else {"s": xy[:, 0], "cross": xy[:, 0], "label": []}
+    near = {key: np.asarray(v)[inside] for key, v in near_all.items()}
+    # the reference sample at the same path position (not time): mid-row by where, not when
+    at = np.clip(np.searchsorted(reference.s, np.asarray(near_all["s"])), 0, len(reference) - 1)
     k, time, xy = k[inside], time[inside], xy[inside]
     world = xy - reference.xy[k]
-    near = reference.nearest(xy, reference.s[k])
     return {
+        "cross_all": np.asarray(near_all["cross"]),
+        "near_label_all": np.asarray(near_all["label"], dtype=str),
+        "sample_at_all": at,
         "k": k,
         "time": time,
         "ex": world[:, 0],
@@ -55,6 +75,18 @@ def errors(reference: ReferencePath, time: np.ndarray, trailer_xy: np.ndarray) -
         "label": reference.labels[k],
         "near_label": near["label"],
     }
+
+
+def coverage(reference: ReferencePath, trailer_xy: np.ndarray) -> tuple[float, float]:
+    """(missed_m, completed): path length never within COVER_RADIUS of the driven track."""
+    s, points = reference.points_every(COVER_SPACING)
+    xy = np.asarray(trailer_xy, dtype=float)
+    track = shapely.LineString(xy) if len(xy) > 1 else shapely.Point(xy[0])
+    covered = shapely.distance(shapely.points(points), track) <= COVER_RADIUS
+    ds = np.diff(s)
+    missed = float(np.sum(ds * ~(covered[:-1] & covered[1:])))
+    total = float(s[-1])
+    return missed, 1.0 - missed / total
 
 
 def mid_row_mask(reference: ReferencePath, settle_s: float) -> np.ndarray:
@@ -74,9 +106,12 @@ def tracking_metrics(
     stop_s: float = 3.0,
 ) -> dict:
     e = errors(reference, time, trailer_xy)
+    xy = np.asarray(trailer_xy, dtype=float)
+    missed, completed = coverage(reference, xy) if len(xy) else (float(reference.s[-1]), 0.0)
     straight, turn = e["label"] == STRAIGHT, e["label"] == TURN
     mid = mid_row_mask(reference, settle_s)[e["k"]]
     settled = (e["time"] >= settle_s - 1e-9) & (e["time"] <= reference.duration - stop_s + 1e-9)
+    mid_by_position = mid_row_mask(reference, settle_s)[e["sample_at_all"]]
     return {
         "world": {
             "ey_straight_mid_max": _max_abs(e["ey"][mid]),
@@ -86,9 +121,12 @@ def tracking_metrics(
             "ex_max_settled": _max_abs(e["ex"][settled]),
         },
         "path": {
-            "cross_track_straight_max": _max_abs(e["cross"][e["near_label"] == STRAIGHT]),
-            "cross_track_turn_max": _max_abs(e["cross"][e["near_label"] == TURN]),
+            "cross_track_straight_mid_max": _max_abs(e["cross_all"][mid_by_position]),
+            "cross_track_straight_max": _max_abs(e["cross_all"][e["near_label_all"] == STRAIGHT]),
+            "cross_track_turn_max": _max_abs(e["cross_all"][e["near_label_all"] == TURN]),
             "along_track_max": _max_abs(e["along"]),
+            "missed_m": missed,
+            "completed": completed,
         },
     }
 

@@ -8,11 +8,50 @@ import sys
 import time
 from pathlib import Path
 
-from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
+from controller.config import CONTROLLER_MODELS, REFERENCES, SOLVERS, NmpcConfig
 from controller.guidance import Guidance
 from controller.reference import SCENARIOS, scenario_reference
 from sil.closed_loop import metrics_for, run_closed_loop, start_state, write_outputs
 from sil.fmu_plant import FmuError, FmuPlant
+from sil.operator_events import OperatorStop, StartOffset
+
+
+def add_path_arguments(p: argparse.ArgumentParser) -> None:
+    """Formulation, speed cap, start offsets and an operator stop (shared with `run`)."""
+    p.add_argument(
+        "--reference",
+        choices=REFERENCES,
+        default="path",
+        help="path: progress along the path as an OCP state (default); time: the paper's "
+        "time-indexed reference (reproduces the paper's numbers)",
+    )
+    p.add_argument("--v-max", type=float, default=None, help="NMPC speed bound v_max (m/s)")
+    p.add_argument(
+        "--allow-reverse", action="store_true", help="allow v_f < 0 (off by default: v_f >= 0)"
+    )
+    p.add_argument(
+        "--start-offset", type=float, default=0.0, help="start left of the path start (m, <0 right)"
+    )
+    p.add_argument(
+        "--start-heading", type=float, default=0.0, help="start heading from the path's (deg)"
+    )
+    p.add_argument("--start-beta", type=float, default=0.0, help="start articulation beta (deg)")
+    p.add_argument(
+        "--stop-at", type=float, default=None, help="operator stop: the ECU holds v_f = 0 from (s)"
+    )
+    p.add_argument("--stop-for", type=float, default=None, help="operator stop: for this long (s)")
+
+
+def path_options(args: argparse.Namespace) -> tuple[dict, StartOffset, tuple[OperatorStop, ...]]:
+    """NmpcConfig changes, start offset and operator stops from the shared options (ValueError)."""
+    changes: dict = {"reference": args.reference, "allow_reverse": args.allow_reverse}
+    if args.v_max is not None:
+        changes["v_max"] = args.v_max
+    start = StartOffset(args.start_offset, args.start_heading, args.start_beta)
+    if (args.stop_at is None) != (args.stop_for is None):
+        raise ValueError("--stop-at and --stop-for go together")
+    stops = () if args.stop_at is None else (OperatorStop(args.stop_at, args.stop_for),)
+    return changes, start, stops
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -40,6 +79,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--horizon", type=int, default=None, help="NMPC horizon N (default 60)")
     p.add_argument("--fmu", type=Path, default=None, help="plant FMU (default: the built one)")
     p.add_argument("--plot", action="store_true", help="also write trajectory.png")
+    add_path_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -51,12 +91,13 @@ def run(args: argparse.Namespace) -> int:
     if args.horizon is not None:
         changes["N"] = args.horizon
     try:
-        config = NmpcConfig().updated(**changes)
+        more, start, stops = path_options(args)
+        config = NmpcConfig().updated(**changes, **more)
     except ValueError as exc:
         print(f"closed-loop: {exc}", file=sys.stderr)
         return 2
     reference = scenario_reference(args.scenario, config.Ts)
-    x0 = start_state(config, reference)
+    x0 = start_state(config, reference, start)
     initial = dict(
         zip(("x_t", "y_t", "theta_r", "gamma", "beta", "phi"), map(float, x0), strict=True)
     )
@@ -66,7 +107,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         guidance = Guidance(config, reference)
         with FmuPlant(args.fmu, params=params, initial=initial) as plant:
-            log = run_closed_loop(config, reference, plant, steps=args.steps, guidance=guidance)
+            log = run_closed_loop(
+                config, reference, plant, steps=args.steps, guidance=guidance, stops=stops
+            )
     except (ValueError, FileNotFoundError, FmuError) as exc:
         print(f"closed-loop: {exc}", file=sys.stderr)
         return 2
@@ -76,6 +119,16 @@ def run(args: argparse.Namespace) -> int:
         "scenario": args.scenario,
         "controller": args.controller,
         "solver": args.solver,
+        "reference": config.reference,
+        "v_max": config.v_max,
+        "allow_reverse": config.allow_reverse,
+        "start": {
+            "offset_m": start.offset_m,
+            "heading_deg": start.heading_deg,
+            "beta_deg": start.beta_deg,
+        },
+        "stops": [{"at_s": st.at_s, "stop_for_s": st.stop_for_s} for st in stops],
+        "stop_reason": guidance.stop_reason,
         "N": config.N,
         "Ts": config.Ts,
         "steps": metrics["steps"],

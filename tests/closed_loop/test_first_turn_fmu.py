@@ -19,7 +19,7 @@ NAMES = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")
 
 
 def _run(model: str, steps: int = STEPS) -> dict:
-    config = NmpcConfig(model=model)
+    config = NmpcConfig(model=model, reference="time")  # the paper's formulation and bands
     ref = paper_field()
     initial = dict(zip(NAMES, map(float, start_state(config, ref)), strict=True))
     with FmuPlant(initial=initial) as plant:

@@ -15,7 +15,7 @@ from controller.obstacles import Ellipse
 from controller.ocp import ocp_arrays, reference_window
 from controller.reference import paper_field
 
-CFG = NmpcConfig()
+CFG = NmpcConfig(reference="time")
 REF = paper_field().states()
 
 

@@ -46,7 +46,7 @@ def _case(t: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def test_baseline_optimum_is_a_fixed_point_of_the_fast_iteration(
     model: str, obstacles: tuple[Ellipse, ...], t: int
 ) -> None:
-    config = NmpcConfig(model=model, obstacles=obstacles)
+    config = NmpcConfig(reference="time", model=model, obstacles=obstacles)
     x0, window, u_prev = _case(t, seed=t)
     base = BaselineSolver(config).solve(x0, window, u_prev)
     assert base.ok, base.status
@@ -60,13 +60,15 @@ def test_baseline_optimum_is_a_fixed_point_of_the_fast_iteration(
 
 def test_gauss_newton_option_solves_too() -> None:
     x0, window, u_prev = _case(90, seed=3)
-    result = FastSolver(NmpcConfig(), FastOptions(hessian="gauss-newton")).solve(x0, window, u_prev)
+    result = FastSolver(NmpcConfig(reference="time"), FastOptions(hessian="gauss-newton")).solve(
+        x0, window, u_prev
+    )
     assert result.ok and np.all(np.isfinite(result.u))
 
 
 @pytest.mark.parametrize("where", ["x0", "x_ref", "u_prev"])
 def test_non_finite_input_is_a_failed_solve_with_a_finite_input(where: str) -> None:
-    solver = FastSolver(NmpcConfig())
+    solver = FastSolver(NmpcConfig(reference="time"))
     x0, window, u_prev = _case(90, seed=1)
     assert solver.solve(x0, window, u_prev).ok
     bad = {"x0": x0.copy(), "x_ref": window.copy(), "u_prev": u_prev.copy()}
@@ -80,7 +82,7 @@ def test_non_finite_input_is_a_failed_solve_with_a_finite_input(where: str) -> N
 
 def test_qp_failure_is_a_failed_solve() -> None:
     """HPIPM stopped after one interior-point iteration has not solved the QP."""
-    solver = FastSolver(NmpcConfig(), FastOptions(hpipm_iter_max=1))
+    solver = FastSolver(NmpcConfig(reference="time"), FastOptions(hpipm_iter_max=1))
     x0, window, u_prev = _case(0, seed=2)
     result = solver.solve(x0, window, u_prev)
     assert not result.ok
@@ -89,7 +91,7 @@ def test_qp_failure_is_a_failed_solve() -> None:
 
 
 def test_wrong_shapes_and_options_are_rejected() -> None:
-    solver = FastSolver(NmpcConfig(N=10))
+    solver = FastSolver(NmpcConfig(reference="time", N=10))
     with pytest.raises(ValueError, match="x_ref"):
         solver.solve(np.zeros(6), np.zeros((60, 6)), np.zeros(3))
     with pytest.raises(ValueError, match="hessian"):
@@ -101,7 +103,7 @@ def test_wrong_shapes_and_options_are_rejected() -> None:
 
 
 def _closed_loop(solver_name: str, steps: int) -> tuple[dict, np.ndarray]:
-    config = NmpcConfig(solver=solver_name)
+    config = NmpcConfig(reference="time", solver=solver_name)
     reference = scenario_reference("paper-field", config.Ts)
     names = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")
     initial = dict(zip(names, map(float, start_state(config, reference)), strict=True))

@@ -21,7 +21,7 @@ from controller.model import NX
 from controller.reference import paper_field
 from controller.solver_api import SolveResult
 
-CFG = NmpcConfig(max_failures=3)
+CFG = NmpcConfig(max_failures=3, reference="time")
 REF = paper_field()
 
 
