@@ -24,10 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.config import REGISTERED_SOLVERS, NmpcConfig
+from controller.approach import dubins
 from controller.model import NU, NX, STATE_NAMES, plant_to_controller
 from controller.ocp import ocp_arrays, reference_window
 from controller.path_table import PathTable
-from controller.reference import ReferencePath
+from controller.reference import Line, ReferencePath, min_turn_radius, sample_path
 from controller.solver_api import NmpcSolver, SolveResult
 
 log = logging.getLogger(__name__)
@@ -46,6 +47,11 @@ MODE_NMPC, MODE_FALLBACK, MODE_STOP = "nmpc", "fallback", "stop"
 BETA, BETA_MARGIN = 4, math.radians(5.0)  # a plant beta this far beyond beta_max is stopped
 PROGRESS_BACK = 0.5  # m; the measured progress may fall back this much (noise, settling)
 PROGRESS_AHEAD = 1.0  # m beyond what the fastest vehicle covers in one sample
+ON_PATH_M, ON_PATH_DEG = 0.3, 10.0  # a start this close to the path start needs no approach
+APPROACH_MAX_M = 60.0  # farther from the path start: refuse (controlled stop naming why)
+APPROACH_SPEED = 1.0  # m/s along the lead-in
+APPROACH_RADIUS_FACTOR = 2.2  # lead-in arcs: this times the vehicle's minimum turn radius
+APPROACH_ALIGN_M = 4.0  # the lead-in ends with this much straight line into the path start
 
 
 def register_solver(name: str, factory: Callable[[NmpcConfig], NmpcSolver]) -> None:
@@ -105,6 +111,7 @@ class Guidance:
             raise ValueError("reference contains non-finite values")
         self.reference = states
         self.path = PathTable.from_states(states, config.Ts) if config.reference == "path" else None
+        self._field_path = self.path
         self.solver = solver if solver is not None else make_solver(config)
         self._du_max = ocp_arrays(config).du_max[:NU]
         self.reset()
@@ -119,6 +126,7 @@ class Guidance:
         self.stopping = False
         self.stop_reason = ""
         self.progress: float | None = None  # path formulation: s of the controlled point
+        self.path, self.approach_m = self._field_path, 0.0  # the lead-in is planned per start
         self._s_plan: np.ndarray | None = None  # progress of the last accepted plan's nodes
         self._vs_last = 0.0  # progress rate of the last command
 
@@ -172,8 +180,49 @@ class Guidance:
         log.warning("controlled stop: %s", reason)
 
     # -- path formulation -------------------------------------------------------------------
+    def _plan_approach(self, z: np.ndarray) -> str:
+        """On first engagement: a lead-in from an off-path start, or why not ('' if fine)."""
+        path = self._field_path
+        assert path is not None
+        if self.config.model == "trailer":
+            heading = z[2] - z[BETA]  # the trailer's heading
+        else:
+            heading = z[2] + z[3] + z[5]  # the front wheels'
+        distance = float(np.linalg.norm(z[:2] - path.xy[0]))
+        error = path.heading_error(0.0, heading)
+        if distance <= ON_PATH_M and abs(math.degrees(error)) <= ON_PATH_DEG:
+            return ""
+        if distance > APPROACH_MAX_M:
+            return (
+                f"start {distance:.1f} m from the path start, heading {math.degrees(error):.0f} "
+                f"deg off: beyond the approach range ({APPROACH_MAX_M:g} m)"
+            )
+        cfg = self.config
+        radius = APPROACH_RADIUS_FACTOR * min_turn_radius(cfg.vehicle, cfg.gamma_max, cfg.phi_max)
+        yaw0 = float(path.yaw[0])
+        tangent = np.array([math.cos(yaw0), math.sin(yaw0)])
+        aligned = path.xy[0] - APPROACH_ALIGN_M * tangent
+        speed = min(APPROACH_SPEED, float(path.speed[0]))
+        # straight first: the tractor needs room to swing out before the trailer can curve
+        ahead = z[:2] + APPROACH_ALIGN_M * np.array([math.cos(heading), math.sin(heading)])
+        segments: list = [Line(z[:2].copy(), ahead, speed)]
+        segments += dubins(ahead, heading, aligned, yaw0, radius, speed)
+        segments.append(Line(aligned, path.xy[0].copy(), speed))
+        lead = sample_path(segments, cfg.Ts).states()
+        self.path = PathTable.from_states(np.vstack([lead[:-1], self.reference]), cfg.Ts)
+        self.approach_m = float(sum(seg.length for seg in segments))
+        log.info(
+            "approach: %.1f m lead-in from %.1f m off the path start", self.approach_m, distance
+        )
+        return ""
+
     def _solve_on_path(self, z: np.ndarray) -> SolveResult:
-        path, N, Ts = self.path, self.config.N, self.config.Ts
+        N, Ts = self.config.N, self.config.Ts
+        if self.progress is None:
+            refusal = self._plan_approach(z)
+            if refusal:
+                return _failed(f"refused: {refusal}", N)
+        path = self.path
         assert path is not None
         if self.progress is None:  # first engagement: the start region only
             lo, hi = 0.0, min(path.length, PROGRESS_AHEAD + self.config.v_max * Ts)
@@ -227,6 +276,9 @@ class Guidance:
 
     def _fail(self, t: int, result: SolveResult) -> Command:
         self.failures += 1
+        if result.status.startswith("refused:"):
+            self._latch_stop(result.status)
+            return self._stop(t, result.status, 0.0, 0)
         if self.failures >= self.config.max_failures or self._plan is None:
             self._latch_stop(f"{self.failures} failed solve(s): {result.status}")
             return self._stop(
@@ -267,7 +319,7 @@ class Guidance:
             self.failures,
             r.x_plan,
             r.u_plan,
-            math.nan if self.progress is None else self.progress,
+            math.nan if self.progress is None else self.progress - self.approach_m,
         )
 
 
