@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.config import REGISTERED_SOLVERS, NmpcConfig
 from controller.approach import dubins
+from controller.config import REGISTERED_SOLVERS, NmpcConfig
 from controller.model import NU, NX, STATE_NAMES, plant_to_controller
 from controller.ocp import ocp_arrays, reference_window
 from controller.path_table import PathTable
@@ -184,10 +184,9 @@ class Guidance:
         """On first engagement: a lead-in from an off-path start, or why not ('' if fine)."""
         path = self._field_path
         assert path is not None
-        if self.config.model == "trailer":
-            heading = z[2] - z[BETA]  # the trailer's heading
-        else:
-            heading = z[2] + z[3] + z[5]  # the front wheels'
+        # the controlled point's heading: the trailer's, or the front wheels'
+        trailer = self.config.model == "trailer"
+        heading = z[2] - z[BETA] if trailer else z[2] + z[3] + z[5]
         distance = float(np.linalg.norm(z[:2] - path.xy[0]))
         error = path.heading_error(0.0, heading)
         if distance <= ON_PATH_M and abs(math.degrees(error)) <= ON_PATH_DEG:
