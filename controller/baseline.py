@@ -153,7 +153,7 @@ class BaselineSolver:
             for k in range(N):
                 s = k * self.stage + NX
                 lo, hi = self._u_bounds(x_ref[k])
-                lbw[s : s + NU], ubw[s : s + NU] = np.ravel(lo), np.ravel(hi)
+                lbw[s : s + NU], ubw[s : s + NU] = lo.full().ravel(), hi.full().ravel()
         guess = self._initial_guess(x0, x_ref, u_prev)
         start = time.perf_counter()
         sol = self._solver(

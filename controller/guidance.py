@@ -209,7 +209,7 @@ class Guidance:
         segments.append(Line(aligned, path.xy[0].copy(), speed))
         lead = sample_path(segments, cfg.Ts).states()
         self.path = PathTable.from_states(np.vstack([lead[:-1], self.reference]), cfg.Ts)
-        self.approach_m = float(sum(seg.length for seg in segments))
+        self.approach_m = self.path.length - path.length  # the field part is the same chords
         log.info(
             "approach: %.1f m lead-in from %.1f m off the path start", self.approach_m, distance
         )
