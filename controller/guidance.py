@@ -46,7 +46,8 @@ ANGLE_LIMIT = math.pi / 2  # rad; |gamma|, |beta|, |phi| at or beyond this are n
 MODE_NMPC, MODE_FALLBACK, MODE_STOP = "nmpc", "fallback", "stop"
 BETA, BETA_MARGIN = 4, math.radians(5.0)  # a plant beta this far beyond beta_max is stopped
 PROGRESS_BACK = 0.5  # m; the measured progress may fall back this much (noise, settling)
-PROGRESS_AHEAD = 1.0  # m beyond what the fastest vehicle covers in one sample
+PROGRESS_AHEAD = 0.1  # m; with PROGRESS_GAIN x the distance moved: how far progress may advance
+PROGRESS_GAIN = 1.5  # projection speed / point speed, inside a curve (R / (R - offset))
 ON_PATH_M, ON_PATH_DEG = 0.3, 10.0  # a start this close to the path start needs no approach
 APPROACH_MAX_M = 60.0  # farther from the path start: refuse (controlled stop naming why)
 APPROACH_SPEED = 1.0  # m/s along the lead-in
@@ -129,6 +130,7 @@ class Guidance:
         self.path, self.approach_m = self._field_path, 0.0  # the lead-in is planned per start
         self._s_plan: np.ndarray | None = None  # progress of the last accepted plan's nodes
         self._vs_last = 0.0  # progress rate of the last command
+        self._last_point = np.zeros(2)  # controlled point at the last progress measurement
 
     def step(self, x_plant: np.ndarray, t: int, u_applied: np.ndarray | None = None) -> Command:
         """Command for step t from the plant's trailer-aware state [x_t, y_t, theta_r, gamma, beta, phi].
@@ -224,10 +226,12 @@ class Guidance:
         path = self.path
         assert path is not None
         if self.progress is None:  # first engagement: the start region only
-            lo, hi = 0.0, min(path.length, PROGRESS_AHEAD + self.config.v_max * Ts)
-        else:
+            lo, hi = 0.0, min(path.length, PROGRESS_AHEAD)
+        else:  # never ahead of what the point could have covered: a far point cannot skip
+            moved = float(np.linalg.norm(z[:2] - self._last_point))
             lo = max(0.0, self.progress - PROGRESS_BACK)
-            hi = min(path.length, self.progress + PROGRESS_AHEAD + self.config.v_max * Ts)
+            hi = min(path.length, self.progress + PROGRESS_GAIN * moved + PROGRESS_AHEAD)
+        self._last_point = z[:2].copy()
         s0, _ = path.project(z[:2], lo, hi)
         s0 = max(s0, self.progress or 0.0)  # progress never goes back: no lap twice
         self.progress = s0

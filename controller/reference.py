@@ -153,12 +153,14 @@ class ReferencePath:
             raise ValueError("nearest: some points have no path part within the window")
         return {"s": out_s, "cross": out_cross, "label": out_label.astype(str)}
 
-    def follow(self, points: np.ndarray, back: float = 1.0, ahead: float = 1.0) -> dict:
+    def follow(self, points: np.ndarray, back: float = 1.0, ahead: float = 0.1) -> dict:
         """Nearest path point of each xy point of a *driven track*, following its own progress.
 
-        Point i searches [s_{i-1} - back, s_{i-1} + (distance driven since i-1) + ahead], so a
-        point lagging any distance behind the clock is measured where it is, a turn is never cut
-        to the next row, and nothing raises. The first point searches from the path start.
+        Point i searches [s_{i-1} - back, s_{i-1} + 1.5 x (distance driven since i-1) + ahead]
+        (1.5: a point inside a curve projects faster than it moves), so a point lagging any
+        distance behind the clock is measured where it is, a point far off the path cannot
+        ratchet along it, a turn is never cut to the next row, and nothing raises. The first
+        point searches from the path start.
         Returns `s`, signed `cross` track (left > 0) and `label` like `nearest`.
         """
         points = np.atleast_2d(np.asarray(points, dtype=float))
@@ -173,7 +175,7 @@ class ReferencePath:
         p_prev = points[0] if len(points) else np.zeros(2)
         for i, p in enumerate(points):
             driven = float(np.linalg.norm(p - p_prev))
-            lo, hi = max(0.0, s_prev - back), s_prev + driven + ahead
+            lo, hi = max(0.0, s_prev - back), s_prev + 1.5 * driven + ahead
             a, b = np.searchsorted(s_dense, lo), np.searchsorted(s_dense, hi, side="right")
             a, b = min(a, len(s_dense) - 1), max(b, min(a, len(s_dense) - 1) + 1)
             j = a + int(np.argmin(np.linalg.norm(xy_dense[a:b] - p, axis=1)))

@@ -25,7 +25,7 @@ from sil.metrics import compute_metrics
 from sil.operator_events import OperatorStop, StartOffset, held_command, total_hold_s
 
 STOP_TAIL_S = 3.0  # run on after the reference ends so the final stop is part of the log
-APPROACH_BUDGET_S = 40.0  # path formulation: extra time for off-path starts and recoveries
+APPROACH_BUDGET_S = 120.0  # path formulation: extra time for lead-ins and recoveries
 STANDING_S = 1.0  # path formulation: the run ends after standing this long at the end or stopped
 
 
