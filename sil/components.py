@@ -136,6 +136,8 @@ class Components:
             *self._argv("controller"),
             *("--controller", s.controller, "--solver", s.solver),
             *("--scenario", s.scenario, "--horizon", str(s.horizon)),
+            *("--reference", s.nmpc.reference, "--v-max", repr(s.nmpc.v_max)),
+            *(("--allow-reverse",) if s.nmpc.allow_reverse else ()),
         ]
 
     def _gateway_argv(self) -> list[str]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
@@ -35,6 +35,7 @@ from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
 from gateway.ecu_rules import EcuOutput, EcuRulesConfig
 from sil.fmu_plant import FmuPlant
+from sil.operator_events import OperatorStop
 from sil.virtual_ecu import VirtualEcu
 
 log = logging.getLogger("tractor_sil.plant")
@@ -56,6 +57,7 @@ class PlantNodeConfig:
     latency_steps: int = 0  # the published measurement is this many steps old
     seed: int = 0
     ecu: EcuRulesConfig = field(default_factory=EcuRulesConfig)
+    stops: tuple[OperatorStop, ...] = ()  # operator stops: the ECU output is held at zero
 
     def __post_init__(self) -> None:
         if self.mode not in ("lockstep", "realtime"):
@@ -127,6 +129,8 @@ class PlantNode:
         )
         acked = self._receive_command(k, t)
         applied = self.ecu.inputs(t)
+        if any(stop.holds(t) for stop in self.config.stops):  # the operator holds the machine
+            applied = replace(applied, v_f=0.0, omega1=0.0, omega2=0.0)
         self.plant.set_inputs(applied.v_f, applied.omega1, applied.omega2)
         self.plant.do_step(self.config.Ts)
         self._u_applied = (applied.v_f, applied.omega1, applied.omega2)

@@ -30,11 +30,12 @@ from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
 from controller.reference import ReferencePath, scenario_reference
 from gateway.bus import BusConfig
-from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
+from sil.closed_loop import ClosedLoopLog, default_steps, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.fmu_plant import FmuError
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
+from sil.operator_events import OperatorStop, StartOffset
 from sil.plant_node import PlantNode, PlantNodeConfig, StepRecord
 from sil.ports import free_loopback_ports
 from sil.progress import Progress
@@ -66,6 +67,11 @@ class RunConfig:
     progress: bool = True
     plant_zenoh: str | Path | None = None  # external layout: the plant's Zenoh config
     allow_remote: bool = False
+    reference: str = "path"  # NMPC formulation: "path" (default) or "time" (the paper's)
+    v_max: float | None = None  # NMPC speed bound (default NmpcConfig's)
+    allow_reverse: bool = False
+    start: StartOffset = field(default_factory=StartOffset)  # relative to the path start
+    stops: tuple[OperatorStop, ...] = ()  # operator stops (the ECU holds v_f = 0)
 
 
 @dataclass
@@ -105,10 +111,14 @@ class RunHooks:
 
 def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     hooks = hooks or RunHooks()
+    nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon).updated(
+        reference=config.reference,
+        allow_reverse=config.allow_reverse,
+        **({} if config.v_max is None else {"v_max": config.v_max}),
+    )  # validated before any folder is made: a refused run writes nothing
     out = prepare_output_dir(config.out)
-    nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon)
     reference = scenario_reference(config.scenario, nmpc.Ts)
-    steps = config.steps or len(reference) + round(STOP_TAIL_S / nmpc.Ts)
+    steps = config.steps or default_steps(nmpc, reference, config.stops)
     if steps < 1:
         raise RunError(f"steps must be >= 1, got {steps}")
     check_free_space(out, steps)
@@ -200,8 +210,9 @@ def _plant(
     nmpc: NmpcConfig,
     reference: ReferencePath,
 ) -> Iterator[PlantNode]:
-    x0 = start_state(nmpc, reference)
+    x0 = start_state(nmpc, reference, config.start)
     node_config = PlantNodeConfig(
+        stops=config.stops,
         keys=keys,
         zenoh_config=config.plant_zenoh or mesh(ports, "plant"),
         allow_remote=config.allow_remote,

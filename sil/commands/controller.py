@@ -7,7 +7,7 @@ import sys
 
 from contract import ContractError
 from contract.zenoh_session import open_session
-from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
+from controller.config import CONTROLLER_MODELS, REFERENCES, SOLVERS, NmpcConfig
 from controller.reference import SCENARIOS
 from controller.service import NmpcService
 from sil.commands.common import (
@@ -27,6 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--solver", choices=SOLVERS, default="fast")
     parser.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
     parser.add_argument("--horizon", type=int, default=60, help="N (default 60)")
+    parser.add_argument("--reference", choices=REFERENCES, default="path")
+    parser.add_argument("--v-max", type=float, default=NmpcConfig().v_max)
+    parser.add_argument("--allow-reverse", action="store_true")
     parser.add_argument("-v", "--verbose", action="store_true")
     add_zenoh_arguments(parser, default_listen=DEFAULT_PORT)
     parser.set_defaults(func=run)
@@ -35,7 +38,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     try:
-        config = NmpcConfig(model=args.controller, solver=args.solver, N=args.horizon)
+        config = NmpcConfig(
+            model=args.controller,
+            solver=args.solver,
+            N=args.horizon,
+            reference=args.reference,
+            v_max=args.v_max,
+            allow_reverse=args.allow_reverse,
+        )
         session = open_session(zenoh_config_text(args), allow_remote=args.allow_remote)
     except (ContractError, ValueError) as exc:
         print(f"tractor-sil controller: {exc}", file=sys.stderr)

@@ -9,6 +9,7 @@ import sys
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
 from controller.reference import SCENARIOS
+from sil.commands.closed_loop import add_path_arguments, path_options
 from sil.commands.common import add_output_arguments, output_dir, setup_logging
 from sil.report import write_report
 from sil.runner import RunConfig, RunError, run_sil
@@ -43,14 +44,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--latency-steps", type=int, default=0, help="the published state is K steps old"
     )
+    add_path_arguments(p)
     add_output_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
+    try:
+        changes, start, stops = path_options(args)
+    except ValueError as exc:
+        print(f"tractor-sil run: {exc}", file=sys.stderr)
+        return 2
     out = output_dir(args, args.controller)
     config = RunConfig(
+        reference=changes["reference"],
+        v_max=changes.get("v_max"),
+        allow_reverse=changes["allow_reverse"],
+        start=start,
+        stops=stops,
         out=out,
         scenario=args.scenario,
         controller=args.controller,
