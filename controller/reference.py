@@ -17,6 +17,7 @@ from controller.model import NX, VehicleParams
 
 STRAIGHT, TURN = "straight", "turn"
 FOLLOW_SPACING = 0.05  # m; candidate spacing of ReferencePath.follow's search
+FOLLOW_NEAR = 1.0  # m; ReferencePath.follow advances progress only this close to the path
 
 
 def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -158,8 +159,8 @@ class ReferencePath:
 
         Point i searches [s_{i-1} - back, s_{i-1} + 1.5 x (distance driven since i-1) + ahead]
         (1.5: a point inside a curve projects faster than it moves), so a point lagging any
-        distance behind the clock is measured where it is, a point far off the path cannot
-        ratchet along it, a turn is never cut to the next row, and nothing raises. The first
+        distance behind the clock is measured where it is, a point farther than FOLLOW_NEAR
+        off the path does not advance progress (it cannot ratchet along it), a turn is never cut to the next row, and nothing raises. The first
         point searches from the path start.
         Returns `s`, signed `cross` track (left > 0) and `label` like `nearest`.
         """
@@ -183,7 +184,9 @@ class ReferencePath:
             s_local, lateral = seg.project(p[None, :])
             out_s[i] = float(np.clip(offsets[seg_of[j]] + s_local[0], lo, max(lo, hi)))
             out_cross[i], out_label[i] = lateral[0], seg.label
-            s_prev, p_prev = max(s_prev, float(out_s[i])), p
+            if abs(out_cross[i]) <= FOLLOW_NEAR:  # far off the path: progress holds
+                s_prev = max(s_prev, float(out_s[i]))
+            p_prev = p
         return {"s": out_s, "cross": out_cross, "label": out_label.astype(str)}
 
     def points_every(self, spacing: float) -> tuple[np.ndarray, np.ndarray]:

@@ -5,7 +5,8 @@ Path frame: cross-track (signed, left > 0) and along-track (arc length) error ag
 path point, found by following the trailer's own progress (ReferencePath.follow), so any lag is
 measured, never clipped; `missed_m` is the path length the trailer never came within
 `COVER_RADIUS` of, `completed` the covered fraction (over every logged sample, also after the
-reference's time span). Samples are split by the reference label (straight / turn); "mid-row" straight samples
+reference's time span). Cross-track counts from `joined_s`, the first time the trailer is within
+COVER_RADIUS of the path (before it: an approach from an off-path start). Samples are split by the reference label (straight / turn); "mid-row" straight samples
 are at least `settle_s` from any turn and from the path ends; "settled" excludes the first
 `settle_s` and the final stop (the last `stop_s` of the reference and any time after it).
 """
@@ -36,6 +37,7 @@ METRIC_KEYS = {
             "along_track_max",
             "missed_m",
             "completed",
+            "joined_s",
         ),
     },
     "timing": ("solve_ms", "failures"),
@@ -77,6 +79,13 @@ def errors(reference: ReferencePath, time: np.ndarray, trailer_xy: np.ndarray) -
     }
 
 
+def joined_index(cross: np.ndarray) -> int:
+    """First sample within COVER_RADIUS of its own progress point (len if never): before it,
+    an approach from an off-path start."""
+    hits = np.flatnonzero(np.abs(cross) <= COVER_RADIUS)
+    return int(hits[0]) if hits.size else len(cross)
+
+
 def coverage(reference: ReferencePath, trailer_xy: np.ndarray) -> tuple[float, float]:
     """(missed_m, completed): path length never within COVER_RADIUS of the driven track."""
     s, points = reference.points_every(COVER_SPACING)
@@ -111,7 +120,11 @@ def tracking_metrics(
     straight, turn = e["label"] == STRAIGHT, e["label"] == TURN
     mid = mid_row_mask(reference, settle_s)[e["k"]]
     settled = (e["time"] >= settle_s - 1e-9) & (e["time"] <= reference.duration - stop_s + 1e-9)
-    mid_by_position = mid_row_mask(reference, settle_s)[e["sample_at_all"]]
+    joined = joined_index(e["cross_all"])
+    on_path = np.arange(len(e["cross_all"])) >= joined  # cross-track once the path is reached
+    mid_by_position = mid_row_mask(reference, settle_s)[e["sample_at_all"]] & on_path
+    straight_near = (e["near_label_all"] == STRAIGHT) & on_path
+    turn_near = (e["near_label_all"] == TURN) & on_path
     return {
         "world": {
             "ey_straight_mid_max": _max_abs(e["ey"][mid]),
@@ -122,11 +135,12 @@ def tracking_metrics(
         },
         "path": {
             "cross_track_straight_mid_max": _max_abs(e["cross_all"][mid_by_position]),
-            "cross_track_straight_max": _max_abs(e["cross_all"][e["near_label_all"] == STRAIGHT]),
-            "cross_track_turn_max": _max_abs(e["cross_all"][e["near_label_all"] == TURN]),
+            "cross_track_straight_max": _max_abs(e["cross_all"][straight_near]),
+            "cross_track_turn_max": _max_abs(e["cross_all"][turn_near]),
             "along_track_max": _max_abs(e["along"]),
             "missed_m": missed,
             "completed": completed,
+            "joined_s": float(np.asarray(time, dtype=float)[joined]) if joined < len(xy) else None,
         },
     }
 
