@@ -20,7 +20,9 @@ def test_exact_tracking_gives_zero_errors_and_exact_keys() -> None:
     assert set(m) == {"tracking", "timing", "steps"}
     for frame, keys in METRIC_KEYS["tracking"].items():
         assert set(m["tracking"][frame]) == set(keys)
-        assert all(v == pytest.approx(0.0, abs=1e-9) for v in m["tracking"][frame].values())
+        errors = {k: v for k, v in m["tracking"][frame].items() if k != "completed"}
+        assert all(v == pytest.approx(0.0, abs=1e-9) for v in errors.values())
+    assert m["tracking"]["path"]["completed"] == pytest.approx(1.0)
     assert set(m["timing"]) == {"solve_ms", "failures"}
     assert set(m["timing"]["solve_ms"]) == {"median", "p95", "p99", "max"}
 
