@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+import zenoh
+
 from contract import ContractError
 from contract.zenoh_session import open_session
 from controller.config import CONTROLLER_MODELS, REFERENCES, SOLVERS, NmpcConfig
@@ -13,6 +15,7 @@ from controller.service import NmpcService
 from sil.commands.common import (
     add_zenoh_arguments,
     key_space,
+    one_line,
     setup_logging,
     wait_for_interrupt,
     zenoh_config_text,
@@ -31,7 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--v-max", type=float, default=NmpcConfig().v_max)
     parser.add_argument("--allow-reverse", action="store_true")
     parser.add_argument("-v", "--verbose", action="store_true")
-    add_zenoh_arguments(parser, default_listen=DEFAULT_PORT)
+    add_zenoh_arguments(parser, default_listen=DEFAULT_PORT, user="controller")
     parser.set_defaults(func=run)
 
 
@@ -47,13 +50,16 @@ def run(args: argparse.Namespace) -> int:
             allow_reverse=args.allow_reverse,
         )
         session = open_session(zenoh_config_text(args), allow_remote=args.allow_remote)
-    except (ContractError, ValueError) as exc:
-        print(f"tractor-sil controller: {exc}", file=sys.stderr)
+    except (ContractError, ValueError, zenoh.ZError) as exc:  # ZError: e.g. the port is busy
+        print(f"tractor-sil controller: {one_line(exc)}", file=sys.stderr)
         return 2
     try:
-        with NmpcService(session, config, keys=key_space(args), scenario=args.scenario):
+        with NmpcService(session, config, keys=key_space(args), scenario=args.scenario) as svc:
             print(f"controller: serving {key_space(args).root} (Ctrl-C to stop)", file=sys.stderr)
-            wait_for_interrupt()
+            wait_for_interrupt(svc.failed)
+            if svc.failed.is_set():  # a worker ended: the token is withdrawn, exit non-zero
+                print("tractor-sil controller: a worker ended; stopping", file=sys.stderr)
+                return 1
     finally:
         session.close()
     return 0

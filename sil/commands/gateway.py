@@ -6,6 +6,7 @@ import argparse
 import sys
 
 import can
+import zenoh
 
 from contract import ContractError
 from gateway.bridge import Gateway, GatewayConfig
@@ -14,6 +15,7 @@ from gateway.core import MAX_COMMAND_TIMEOUT_S, CoreConfig
 from sil.commands.common import (
     add_zenoh_arguments,
     key_space,
+    one_line,
     setup_logging,
     wait_for_interrupt,
     zenoh_config_text,
@@ -38,8 +40,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="send off once no command came for this long (default %(default)s s, at most "
         f"{MAX_COMMAND_TIMEOUT_S:g} s)",
     )
+    parser.add_argument(
+        "--ecu-timeout",
+        type=float,
+        metavar="S",
+        help="the ECU counts as lost (its session forgotten, off sent) after no valid "
+        "ArticulatedState/EcuSession for this long (default: the DBC's TimeoutMs, 0.3 s)",
+    )
+    parser.add_argument(
+        "--auto-reengage",
+        action="store_true",
+        help="SIL only: restart the engage handshake as soon as the ECU reports not engaged "
+        "(default: hold off until the ECU reports off / none, i.e. its operator acknowledged)",
+    )
     parser.add_argument("-v", "--verbose", action="store_true")
-    add_zenoh_arguments(parser, default_listen=DEFAULT_PORT)
+    add_zenoh_arguments(parser, default_listen=DEFAULT_PORT, user="gateway")
     parser.set_defaults(func=run)
 
 
@@ -52,12 +67,16 @@ def run(args: argparse.Namespace) -> int:
             allow_remote=args.allow_remote,
             bus=BusConfig(args.interface, args.channel, args.bitrate),
             clock=args.clock,
-            core=CoreConfig(command_timeout_s=args.command_timeout),
+            core=CoreConfig(
+                command_timeout_s=args.command_timeout,
+                auto_reengage=args.auto_reengage,
+                ecu_timeout_s=args.ecu_timeout,
+            ),
         )
         gateway = Gateway(config)
         gateway.start()
-    except (ContractError, ValueError, can.CanError) as exc:
-        print(f"tractor-sil gateway: {exc}", file=sys.stderr)
+    except (ContractError, ValueError, can.CanError, zenoh.ZError) as exc:
+        print(f"tractor-sil gateway: {one_line(exc)}", file=sys.stderr)
         return 2
     try:
         print(

@@ -22,7 +22,8 @@ from gateway.frames import (
 CODEC = CanCodec()
 EXPECTED = {
     "ArticulatedCmd": (0x0CFF101C, 50),
-    "ArticulatedState": (0x0CFF11F0, 50),
+    "ArticulatedState": (0x0CFF11F0, 100),
+    "EcuSession": (0x0CFF12F0, 100),
     "GuidanceSystemCommand": (0x0CAD131C, 100),
     "MachineSelectedSpeedCommand": (0x0CFD431C, 100),
     "Heartbeat": (0x0CF0E41C, 100),
@@ -50,7 +51,8 @@ def test_dbc_loads_strictly_with_j1939_29_bit_ids_and_cycle_times() -> None:
         assert message.is_extended_frame and message.length == 8
         assert message.protocol == "j1939"
         assert all(s.byte_order == "little_endian" for s in message.signals)
-    assert CODEC.data_id(CODEC.cmd) != CODEC.data_id(CODEC.state)
+    ids = {CODEC.data_id(m) for m in (CODEC.cmd, CODEC.state, CODEC.session)}
+    assert len(ids) == 3
 
 
 @pytest.mark.parametrize("frame", FRAMES, ids=lambda f: type(f).__name__)
@@ -189,18 +191,11 @@ def test_heartbeat_sequence_is_initial_then_0_to_250() -> None:
 
 
 def test_bus_filters_are_exact_29_bit_matches_and_a_missing_socketcan_fails_clearly() -> None:
-    import socket
-
     from gateway.bus import BusConfig, open_bus, receive_filters
 
     assert receive_filters([0x0CFF11F0]) == [
         {"can_id": 0x0CFF11F0, "can_mask": 0x1FFFFFFF | 0x40000000, "extended": True}
     ]
-    if hasattr(socket, "AF_CAN"):
-        try:
-            socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
-            return  # a real CAN stack: covered by tests/socketcan
-        except OSError:
-            pass
-    with pytest.raises(can.CanInitializationError, match="socketcan:vcan0"):
-        open_bus(BusConfig("socketcan", "vcan0"), [0x0CFF11F0])
+    # A channel that exists nowhere: refused clearly with or without a kernel CAN stack.
+    with pytest.raises(can.CanInitializationError, match="socketcan:tsilnone0"):
+        open_bus(BusConfig("socketcan", "tsilnone0"), [0x0CFF11F0])
