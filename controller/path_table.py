@@ -16,6 +16,7 @@ import numpy as np
 
 NR = 6  # per-node path parameters: x, y, yaw, curvature, s_bar, speed cap
 BRAKE_DECEL = 0.3  # m/s^2; the speed cap brakes this gently ahead of a slower part and the end
+SLOW_HOLD_M = 4.0  # m; the cap rises only this far past a slower part (the vehicle has left it)
 MIN_STEP = 1e-9  # m; repeated samples (a stationary reference) add no length
 
 
@@ -43,7 +44,8 @@ class PathTable:
         ticks = np.diff(np.flatnonzero(keep))
         speed = np.concatenate([ds / (ticks * Ts), [ds[-1] / (ticks[-1] * Ts)]])
         kappa = np.concatenate([np.diff(yaw) / ds, [0.0]])
-        return cls(s=s, xy=xy, yaw=yaw, kappa=kappa, speed=speed, cap=_braking_cap(s, speed))
+        cap = np.minimum(_braking_cap(s, speed), _held_low(s, speed))
+        return cls(s=s, xy=xy, yaw=yaw, kappa=kappa, speed=speed, cap=cap)
 
     @property
     def length(self) -> float:
@@ -98,3 +100,10 @@ def _braking_cap(s: np.ndarray, speed: np.ndarray) -> np.ndarray:
     for k in range(len(s) - 2, -1, -1):
         cap[k] = min(speed[k], math.sqrt(cap[k + 1] ** 2 + 2 * BRAKE_DECEL * (s[k + 1] - s[k])))
     return cap
+
+
+def _held_low(s: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """min of the planned speed over [s - SLOW_HOLD_M, s]: no speeding up while the vehicle,
+    running a little ahead of its progress, may still be in the slower part."""
+    start = np.searchsorted(s, s - SLOW_HOLD_M, side="left")
+    return np.array([speed[a : k + 1].min() for k, a in enumerate(start)])
