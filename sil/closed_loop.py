@@ -92,7 +92,7 @@ class ClosedLoopLog:
         self.solve_ms.append(cmd.solve_ms)
         self.iterations.append(cmd.iterations)
         self.applied.append(cmd.u if applied is None else applied)
-        self.progress.append(cmd.progress)
+        self.progress.append(getattr(cmd, "progress", math.nan))  # the runner logs its own
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {

@@ -24,7 +24,10 @@ FIRST_TURN_STEPS = 340  # row 1 (40 m at 1.92 m/s) plus the first R = 5 m semici
 @pytest.fixture(scope="module")
 def first_turn(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
     out = tmp_path_factory.mktemp("sil") / "run"
-    result = run_sil(RunConfig(out=out, solver="fast", steps=FIRST_TURN_STEPS, progress=False))
+    config = RunConfig(  # the paper's formulation: its bands are time-indexed
+        out=out, solver="fast", steps=FIRST_TURN_STEPS, progress=False, reference="time"
+    )
+    result = run_sil(config)
     return result.metrics, out
 
 
@@ -69,7 +72,7 @@ def test_matches_the_in_process_closed_loop(first_turn: tuple[dict, Path]) -> No
     """Same NMPC, same FMU, no middleware: the chain differs only by the CAN quantisation of the
     inputs (1e-3 m/s, 1e-4 rad/s). Measured: trailer paths 0.2 mm apart at most."""
     _, out = first_turn
-    config = NmpcConfig(solver="fast")
+    config = NmpcConfig(solver="fast", reference="time")
     reference = scenario_reference("paper-field", config.Ts)
     x0 = start_state(config, reference)
     with FmuPlant(initial=dict(zip(STATE_NAMES, x0, strict=True))) as plant:
