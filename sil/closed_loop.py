@@ -37,13 +37,20 @@ class Plant(Protocol):
 
 
 def start_state(
-    config: NmpcConfig, reference: ReferencePath, start: StartOffset | None = None
+    config: NmpcConfig,
+    reference: ReferencePath,
+    offset: tuple[float, float, float] | StartOffset = (0, 0, 0),
 ) -> np.ndarray:
-    """At rest with the *controlled* point (trailer or front axle) on the path start, straight;
-    or moved by a start offset (lateral, heading, articulation)."""
+    """At rest with the *controlled* point (trailer or front axle) on the path start, or
+    `offset` from it: (lateral m, left > 0; heading error rad; hitch angle beta rad), or a
+    StartOffset (metres and degrees)."""
+    if isinstance(offset, StartOffset):
+        offset = (offset.offset_m, math.radians(offset.heading_deg), math.radians(offset.beta_deg))
+    lateral, heading, beta = offset
+    yaw = float(reference.yaw[0])
     z = np.zeros(len(STATE_NAMES))
-    point, z[2], z[4] = (start or StartOffset()).apply(reference.xy[0], float(reference.yaw[0]))
-    z[0:2] = point
+    z[0:2] = reference.xy[0] + lateral * np.array([-np.sin(yaw), np.cos(yaw)])
+    z[2], z[4] = yaw + heading, beta
     return controller_to_plant(config.vehicle, config.model, z)
 
 
