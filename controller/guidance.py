@@ -28,7 +28,7 @@ from controller.config import REGISTERED_SOLVERS, NmpcConfig
 from controller.model import NU, NX, STATE_NAMES, plant_to_controller
 from controller.ocp import ocp_arrays, reference_window
 from controller.path_table import PathTable
-from controller.reference import Line, ReferencePath, min_turn_radius, sample_path
+from controller.reference import Line, ReferencePath, sample_path
 from controller.solver_api import NmpcSolver, SolveResult
 
 log = logging.getLogger(__name__)
@@ -51,7 +51,7 @@ PROGRESS_GAIN = 1.5  # projection speed / point speed, inside a curve (R / (R - 
 ON_PATH_M, ON_PATH_DEG = 0.3, 10.0  # a start this close to the path start needs no approach
 APPROACH_MAX_M = 60.0  # farther from the path start: refuse (controlled stop naming why)
 APPROACH_SPEED = 1.0  # m/s along the lead-in
-APPROACH_RADIUS_FACTOR = 2.2  # lead-in arcs: this times the vehicle's minimum turn radius
+APPROACH_RADIUS = 5.0  # m; lead-in arcs: the paper field's turns (2.2x the vehicle's minimum)
 APPROACH_ALIGN_M = 4.0  # the lead-in ends with this much straight line into the path start
 
 
@@ -199,7 +199,7 @@ class Guidance:
                 f"deg off: beyond the approach range ({APPROACH_MAX_M:g} m)"
             )
         cfg = self.config
-        radius = APPROACH_RADIUS_FACTOR * min_turn_radius(cfg.vehicle, cfg.gamma_max, cfg.phi_max)
+        radius = APPROACH_RADIUS
         yaw0 = float(path.yaw[0])
         tangent = np.array([math.cos(yaw0), math.sin(yaw0)])
         aligned = path.xy[0] - APPROACH_ALIGN_M * tangent
