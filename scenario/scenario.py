@@ -155,6 +155,7 @@ class Scenario:
             "solver": c.solver,
             "N": c.horizon,
             "v_max": c.v_max,
+            "reference": c.reference,
             "obstacles": obstacles,
         }
         values.update({k: v for k, v in overrides.items() if v is not None})

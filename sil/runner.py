@@ -19,7 +19,7 @@ import time
 import uuid
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
@@ -35,7 +35,7 @@ from controller.reference import ReferencePath
 from gateway.bus import BusConfig
 from gateway.ecu_rules import EcuRulesConfig
 from scenario import ScenarioError
-from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
+from sil.closed_loop import ClosedLoopLog, default_steps, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.credentials import RunCredentials
 from sil.fmu_check import FmuCheckError, check_plant_fmu
@@ -43,6 +43,7 @@ from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
+from sil.operator_events import OperatorStop, StartOffset, scenario_stops
 from sil.plant_node import PlantNode, PlantNodeConfig, StepRecord
 from sil.ports import free_loopback_ports
 from sil.progress import Progress
@@ -80,6 +81,11 @@ class RunConfig:
     allow_remote: bool = False
     fmu: Path | None = None  # the plant FMU (default: the scenario's, else the built one)
     resolved: Scenario | None = field(default=None, compare=False, repr=False)  # loaded already
+    reference: str | None = None  # NMPC formulation override: "path" or "time" (the paper's)
+    v_max: float | None = None  # NMPC speed bound override
+    allow_reverse: bool = False
+    start: StartOffset | None = None  # start offset override (default: the scenario's)
+    stops: tuple[OperatorStop, ...] = ()  # operator stops (the ECU output is held at zero)
 
 
 @dataclass
@@ -121,10 +127,18 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     """Everything is validated before the output folder is created: a refused run writes nothing."""
     hooks = hooks or RunHooks()
     scenario = _scenario(config)
+    if not config.stops and scenario.spec.events:  # the command line's stops win over the file's
+        config = replace(config, stops=scenario_stops(scenario.spec.events))
     nmpc = scenario.nmpc_config(model=config.controller, solver=config.solver, N=config.horizon)
+    nmpc = nmpc.updated(
+        **({} if config.reference is None else {"reference": config.reference}),
+        **({} if config.v_max is None else {"v_max": config.v_max}),
+        **({"allow_reverse": True} if config.allow_reverse else {}),
+    )
     reference = scenario.reference(nmpc.Ts)
-    default_steps = len(reference) + round(STOP_TAIL_S / nmpc.Ts)
-    steps = config.steps if config.steps is not None else default_steps
+    steps = (
+        config.steps if config.steps is not None else default_steps(nmpc, reference, config.stops)
+    )
     if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
         raise RunError(f"steps must be an integer >= 1, got {config.steps!r}")
     PlantNodeConfig(  # the plant's own checks (noise, latency, deadline), before any file
@@ -205,7 +219,7 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
     with ExitStack() as stack:
         credentials = _credentials(stack, config)
         bus = _bus(stack, config)
-        x0 = start_state(nmpc, reference, scenario.start_offset)
+        x0 = start_state(nmpc, reference, config.start or scenario.start_offset)
         plant = stack.enter_context(
             _plant(config, keys, bus, ports, nmpc, x0, params, fmu, credentials)
         )
@@ -313,6 +327,7 @@ def _plant(
     credentials: RunCredentials | None,
 ) -> Iterator[PlantNode]:
     node_config = PlantNodeConfig(
+        stops=config.stops,
         keys=keys,
         zenoh_config=config.plant_zenoh or mesh(ports, "plant", credentials),
         allow_remote=config.allow_remote,

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from controller.config import CONTROLLER_MODELS, SOLVERS
+from controller.config import CONTROLLER_MODELS, REFERENCES, SOLVERS
 from controller.guidance import Guidance
 from scenario import ScenarioError
 from sil.closed_loop import metrics_for, run_closed_loop, start_state, write_outputs
@@ -16,6 +16,49 @@ from sil.commands.common import add_scenario_argument, load_scenario_arg
 from sil.fmu_check import FmuCheckError, check_plant_fmu
 from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError, FmuPlant
+from sil.operator_events import OperatorStop, StartOffset, scenario_stops
+
+
+def add_path_arguments(p: argparse.ArgumentParser) -> None:
+    """Formulation, speed cap, start offsets and an operator stop (shared with `run`)."""
+    p.add_argument(
+        "--reference",
+        choices=REFERENCES,
+        default=None,
+        help="path: progress along the path as an OCP state (default); time: the paper's "
+        "time-indexed reference (reproduces the paper's numbers)",
+    )
+    p.add_argument("--v-max", type=float, default=None, help="NMPC speed bound v_max (m/s)")
+    p.add_argument(
+        "--allow-reverse", action="store_true", help="allow v_f < 0 (off by default: v_f >= 0)"
+    )
+    p.add_argument(
+        "--start-offset", type=float, default=0.0, help="start left of the path start (m, <0 right)"
+    )
+    p.add_argument(
+        "--start-heading", type=float, default=0.0, help="start heading from the path's (deg)"
+    )
+    p.add_argument("--start-beta", type=float, default=0.0, help="start articulation beta (deg)")
+    p.add_argument(
+        "--stop-at", type=float, default=None, help="operator stop: the ECU holds v_f = 0 from (s)"
+    )
+    p.add_argument("--stop-for", type=float, default=None, help="operator stop: for this long (s)")
+
+
+def path_options(args: argparse.Namespace) -> tuple[dict, StartOffset, tuple[OperatorStop, ...]]:
+    """NmpcConfig changes, start offset and operator stops from the shared options (ValueError)."""
+    changes: dict = {}  # only what was given: the scenario's [controller] keys otherwise
+    if args.reference is not None:
+        changes["reference"] = args.reference
+    if args.allow_reverse:
+        changes["allow_reverse"] = True
+    if args.v_max is not None:
+        changes["v_max"] = args.v_max
+    start = StartOffset(args.start_offset, args.start_heading, args.start_beta)
+    if (args.stop_at is None) != (args.stop_for is None):
+        raise ValueError("--stop-at and --stop-for go together")
+    stops = () if args.stop_at is None else (OperatorStop(args.stop_at, args.stop_for),)
+    return changes, start, stops
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -48,6 +91,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="plant FMU (default: the scenario's, else the built one)",
     )
     p.add_argument("--plot", action="store_true", help="also write trajectory.png")
+    add_path_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -57,15 +101,18 @@ def run(args: argparse.Namespace) -> int:
         print("closed-loop: --steps must be >= 1", file=sys.stderr)
         return 2
     try:
+        more, start, stops = path_options(args)
         scenario = load_scenario_arg(args)
+        stops = stops or scenario_stops(scenario.spec.events)  # the command line's win
         config = scenario.nmpc_config(model=args.controller, solver=args.solver, N=args.horizon)
+        config = config.updated(**more)
         reference = scenario.reference(config.Ts)
         params = scenario.plant_params()
         fmu = check_plant_fmu(args.fmu or scenario.fmu or fmu_path(2), params)
     except (ScenarioError, ValueError, FileNotFoundError, FmuCheckError) as exc:
         print(f"closed-loop: {exc}", file=sys.stderr)
         return 2
-    x0 = start_state(config, reference, scenario.start_offset)
+    x0 = start_state(config, reference, scenario.start_offset if start.is_nominal else start)
     initial = dict(
         zip(("x_t", "y_t", "theta_r", "gamma", "beta", "phi"), map(float, x0), strict=True)
     )
@@ -74,7 +121,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         guidance = Guidance(config, reference)
         with FmuPlant(fmu, params=params, initial=initial) as plant:
-            log = run_closed_loop(config, reference, plant, steps=steps, guidance=guidance)
+            log = run_closed_loop(
+                config, reference, plant, steps=steps, guidance=guidance, stops=stops
+            )
     except (ValueError, FileNotFoundError, FmuError) as exc:
         print(f"closed-loop: {exc}", file=sys.stderr)
         return 2
@@ -84,6 +133,16 @@ def run(args: argparse.Namespace) -> int:
         "scenario": scenario.label,
         "controller": config.model,
         "solver": config.solver,
+        "reference": config.reference,
+        "v_max": config.v_max,
+        "allow_reverse": config.allow_reverse,
+        "start": {
+            "offset_m": start.offset_m,
+            "heading_deg": start.heading_deg,
+            "beta_deg": start.beta_deg,
+        },
+        "stops": [{"at_s": st.at_s, "stop_for_s": st.stop_for_s} for st in stops],
+        "stop_reason": guidance.stop_reason,
         "N": config.N,
         "Ts": config.Ts,
         "steps": metrics["steps"],

@@ -13,6 +13,7 @@ import zenoh
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
 from scenario import ScenarioError
+from sil.commands.closed_loop import add_path_arguments, path_options
 from sil.commands.common import (
     add_output_arguments,
     add_scenario_argument,
@@ -58,6 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--latency-steps", type=int, help="the published state is K steps old (default: scenario's)"
     )
+    add_path_arguments(p)
     add_output_arguments(p)
     p.set_defaults(func=run)
 
@@ -66,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     sigterm_as_interrupt()
     try:
+        more, start, stops = path_options(args)
         scenario = load_scenario_arg(args)
         spec = scenario.spec
         noise = (args.noise[0],) * 2 + (args.noise[1],) * 4 if args.noise else scenario.noise_std
@@ -87,6 +90,11 @@ def run(args: argparse.Namespace) -> int:
                 args.latency_steps if args.latency_steps is not None else scenario.latency_steps
             ),
             fmu=args.fmu,
+            reference=more.get("reference"),
+            v_max=more.get("v_max"),
+            allow_reverse=more.get("allow_reverse", False),
+            start=None if start.is_nominal else start,
+            stops=stops,
         )
         result = run_sil(config)
     except (

@@ -25,7 +25,10 @@ CHAIN_GAP_M = 0.25e-3  # measured: 0.199 mm at most, from the first step on
 @pytest.fixture(scope="module")
 def first_turn(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
     out = tmp_path_factory.mktemp("sil") / "run"
-    result = run_sil(RunConfig(out=out, solver="fast", steps=FIRST_TURN_STEPS, progress=False))
+    config = RunConfig(  # the paper's formulation: its bands are time-indexed
+        out=out, solver="fast", steps=FIRST_TURN_STEPS, progress=False, reference="time"
+    )
+    result = run_sil(config)
     return result.metrics, out
 
 
@@ -70,7 +73,7 @@ def test_matches_the_in_process_closed_loop(first_turn: tuple[dict, Path]) -> No
     """Same NMPC, same FMU, no middleware: the chain differs only by the CAN quantisation of the
     inputs (1e-3 m/s, 1e-4 rad/s). Measured: trailer paths 0.199 mm apart at most, start included."""
     _, out = first_turn
-    config = NmpcConfig(solver="fast")
+    config = NmpcConfig(solver="fast", reference="time")
     reference = scenario_reference("paper-field", config.Ts)
     x0 = start_state(config, reference)
     with FmuPlant(initial=dict(zip(STATE_NAMES, x0, strict=True))) as plant:
