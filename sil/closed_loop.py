@@ -39,12 +39,14 @@ class Plant(Protocol):
 def start_state(
     config: NmpcConfig,
     reference: ReferencePath,
-    offset: tuple[float, float, float] | StartOffset = (0, 0, 0),
+    offset: tuple[float, float, float] | StartOffset | None = None,
 ) -> np.ndarray:
     """At rest with the *controlled* point (trailer or front axle) on the path start, or
     `offset` from it: (lateral m, left > 0; heading error rad; hitch angle beta rad), or a
     StartOffset (metres and degrees)."""
-    if isinstance(offset, StartOffset):
+    if offset is None:
+        offset = (0.0, 0.0, 0.0)
+    elif isinstance(offset, StartOffset):
         offset = (offset.offset_m, math.radians(offset.heading_deg), math.radians(offset.beta_deg))
     lateral, heading, beta = offset
     yaw = float(reference.yaw[0])

@@ -32,7 +32,7 @@ def _loop(config: NmpcConfig, steps: int | None, stops=(), start=None) -> tuple:
 
 def test_an_operator_stop_is_held_then_the_path_resumes_where_it_was_left() -> None:
     stop = OperatorStop(at_s=4.0, stop_for_s=3.0)
-    a, m, _ = _loop(NmpcConfig(solver="fast"), 200, (stop,))
+    a, m, _ = _loop(NmpcConfig(solver="fast", reference="path"), 200, (stop,))
     held = (a["time"] >= 4.0 - 1e-9) & (a["time"] < 7.0 - 1e-9)
     assert np.all(a["applied"][held] == 0.0)
     assert set(a["mode"]) == {"nmpc"}
@@ -49,7 +49,7 @@ def test_an_operator_stop_is_held_then_the_path_resumes_where_it_was_left() -> N
 
 
 def test_a_slower_speed_bound_slows_the_vehicle_but_not_the_path() -> None:
-    a, m, _ = _loop(NmpcConfig(solver="fast", v_max=1.5), 150)
+    a, m, _ = _loop(NmpcConfig(solver="fast", reference="path", v_max=1.5), 150)
     assert np.max(a["applied"][:, 0]) <= 1.5 + 1e-9 and np.min(a["applied"][:, 0]) >= 0.0
     # the time formulation's lag would grow by 0.42 m/s; here the trailer stays on its progress
     lag = a["state"][:, 0] - a["progress"]  # row 1 runs along +x from x = 0
@@ -58,7 +58,7 @@ def test_a_slower_speed_bound_slows_the_vehicle_but_not_the_path() -> None:
 
 
 def test_the_baseline_runs_the_path_formulation_too() -> None:
-    a, m, _ = _loop(NmpcConfig(solver="baseline"), 40)
+    a, m, _ = _loop(NmpcConfig(solver="baseline", reference="path"), 40)
     assert set(a["mode"]) == {"nmpc"} and a["progress"][-1] > 1.0
     assert m["tracking"]["path"]["cross_track_straight_max"] < 0.02
 

@@ -18,11 +18,11 @@ from controller.reference import paper_field, sample_path
 
 REF = paper_field()
 TABLE = PathTable.from_states(REF.states(), REF.Ts)
-PATH_CFG = NmpcConfig(solver="fast")
+PATH_CFG = NmpcConfig(solver="fast", reference="path")
 
 
 def test_the_default_is_the_path_formulation_and_bad_options_are_refused() -> None:
-    assert NmpcConfig().reference == "path" and not NmpcConfig().allow_reverse
+    assert NmpcConfig().reference == "time" and not NmpcConfig().allow_reverse  # path: opt-in
     for bad, message in (
         ({"reference": "clock"}, "reference must be one of"),
         ({"allow_reverse": 1}, "allow_reverse must be a bool"),
