@@ -12,6 +12,7 @@ never moves the clock), so timeouts run in sim time."""
 from __future__ import annotations
 
 import logging
+import math
 import queue
 import threading
 import time
@@ -213,8 +214,12 @@ class Gateway:
         if now - scheduled > 0.5 * cycle:
             self.core.counts.deadline_misses += 1
         self._send(self.core.cycle(now))
+        # Stay on the cycle grid: a late cycle does not push every later one back (no drift);
+        # slots missed entirely are skipped, not sent in a burst.
         scheduled += cycle
-        return scheduled if scheduled > now else now + cycle
+        if scheduled <= now:
+            scheduled += (math.floor((now - scheduled) / cycle) + 1) * cycle
+        return scheduled
 
     def _handle(self, event: _Event) -> None:
         if event.kind == "cmd":

@@ -50,7 +50,8 @@ def capture(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, list
     gateway = GatewayProcess(port, folder / "gateway.out")
     controller = Controller(port)
     ecu_bus = open_bus(BusConfig("socketcan", CHANNEL), (CMD.frame_id,))
-    loop = EcuRun(VirtualEcu(ecu_bus, VM_ECU_RULES))
+    # The ECU answers at ArticulatedState's DBC cycle (100 ms): the VM has one emulated CPU.
+    loop = EcuRun(VirtualEcu(ecu_bus, VM_ECU_RULES), period_s=0.1)
     try:
         controller.wait_for_gateway(gateway)
         loop.run(0.5)  # off frames before any command
