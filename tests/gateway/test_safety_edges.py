@@ -194,3 +194,35 @@ def test_repeated_armed_frames_keep_armed_without_an_exit_code_or_a_new_dwell() 
     assert (rules.state, rules.exit_code) == ("armed", "none")
     s.send("engaged", (1.0, 0.0, 0.0))  # 0.1 s after the first armed frame
     assert (rules.state, rules.exit_code) == ("engaged", "none")
+
+
+def test_emission_names_the_counter_of_its_last_articulated_cmd() -> None:
+    from contract import Command
+
+    core = session_core()
+    core.set_alive(0.0, True)
+    for seq in range(3):  # the handshake burst, then one frame per command
+        emission = core.on_command(
+            0.1 * seq, Command(seq, 0.1 * seq, (1.0, 0.0, 0.0)), lockstep=True
+        )
+        assert emission.cmd_counter == commands_in(emission)[-1].counter
+
+
+def test_link_counts_start_at_zero_and_count_each_frame() -> None:
+    core = session_core()  # one EcuSession frame heard
+    assert core.counts.frames_received == 1 and core.counts.frames_rejected == 0
+    assert all(
+        v == 0
+        for k, v in core.counts.as_dict().items()
+        if k not in ("frames_received", "ecu_sessions")
+    )
+
+
+@pytest.mark.parametrize("sequence", [-1, 252, 300])
+def test_heartbeat_sequence_outside_0_to_251_is_refused(sequence: int) -> None:
+    from gateway.codec import CodecError
+    from gateway.frames import Heartbeat
+
+    with pytest.raises(CodecError, match=r"0\.\.251"):
+        CODEC.encode(Heartbeat(sequence))
+    assert CODEC.encode(Heartbeat(251)).message.data  # the initial value is valid
