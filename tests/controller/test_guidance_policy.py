@@ -234,6 +234,7 @@ def test_fail_succeed_fail_uses_the_newest_plan_and_a_fresh_count(
     assert [c.consecutive_failures for c in (f1, f2, ok, f3)] == [1, 2, 0, 1]
     np.testing.assert_allclose(f2.u, first.u_plan[2])
     np.testing.assert_allclose(f3.u, ok.u_plan[1])  # age 1 of the new plan, not age 3 of the old
+    np.testing.assert_allclose(f3.x_plan[:-1], ok.x_plan[1:])  # (u is flat once at speed)
     assert f3.status == "Infeasible" and ok.solve_ok
 
 
