@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import signal
+import sys
 import threading
 import time
 from pathlib import Path
@@ -87,10 +88,13 @@ def key_space(args: argparse.Namespace) -> KeySpace:
     return KeySpace(prefix=args.prefix, vehicle_id=args.vehicle_id)
 
 
-def wait_for_interrupt(failed: threading.Event | None = None) -> None:
-    """Block until Ctrl-C or SIGTERM (or `failed` is set), so a component shuts down cleanly."""
+def wait_for_interrupt(failed: threading.Event | None = None, announce: str = "") -> None:
+    """Block until Ctrl-C or SIGTERM (or `failed` is set), so a component shuts down cleanly.
+    `announce` goes to stderr once SIGTERM is handled (a supervisor may signal right after it)."""
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
+    if announce:
+        print(announce, file=sys.stderr, flush=True)
     try:
         while not done.wait(0.5) and not (failed is not None and failed.is_set()):
             pass

@@ -52,8 +52,8 @@ def run(args: argparse.Namespace) -> int:
             session, config, keys=key_space(args), scenario=scenario.label, reference=reference
         )
         with service as svc:
-            print(f"controller: serving {key_space(args).root} (Ctrl-C to stop)", file=sys.stderr)
-            wait_for_interrupt(svc.failed)
+            announce = f"controller: serving {key_space(args).root} (Ctrl-C to stop)"
+            wait_for_interrupt(svc.failed, announce)
             if svc.failed.is_set():  # a worker ended: the token is withdrawn, exit non-zero
                 print("tractor-sil controller: a worker ended; stopping", file=sys.stderr)
                 return 1

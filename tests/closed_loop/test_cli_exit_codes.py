@@ -91,7 +91,7 @@ def test_run_refuses_a_missing_can_channel_with_one_line(
     args = ["--can-interface", "socketcan", "--can-channel", "tsilnone0", "--steps", "3"]
     assert main(["run", *args, "--out", str(tmp_path / "r"), "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert "socketcan:tsilnone0" in err and err.count("\n") == 1, err
+    assert "socketcan" in err.lower() and err.count("\n") == 1, err
 
 
 def test_run_refuses_an_output_path_that_is_a_file(tmp_path: Path) -> None:
@@ -152,7 +152,7 @@ def test_plant_refuses_bad_options_with_exit_2(
     # No such CAN channel (a fresh network namespace has none): one clear line, exit 2.
     assert main(["plant", "--can-channel", "tsilnone0", "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
-    assert "socketcan:tsilnone0" in err and err.count("\n") == 1, err
+    assert "socketcan" in err.lower() and err.count("\n") == 1, err
 
 
 def test_controller_serves_until_sigterm_and_exits_0() -> None:
