@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import can
 import numpy as np
@@ -34,7 +34,7 @@ from controller.model import STATE_NAMES
 from controller.reference import ReferencePath
 from gateway.bus import BusConfig
 from gateway.ecu_rules import EcuRulesConfig
-from scenario import Scenario, ScenarioError, load_scenario
+from scenario import ScenarioError
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.credentials import RunCredentials
@@ -48,9 +48,13 @@ from sil.ports import free_loopback_ports
 from sil.progress import Progress
 from sil.recorders import CanRecorder, ZenohRecorder
 
+if TYPE_CHECKING:
+    from scenario import Scenario
+
 log = logging.getLogger("tractor_sil.run")
 Layout = Literal["inline", "processes", "external"]
 READY_TIMEOUT_S = 60.0
+CHILD_READY_TIMEOUT_S = 300.0  # a child process we started, still alive, still building
 
 
 @dataclass(frozen=True)
@@ -158,6 +162,8 @@ def _first_missing(path: Path) -> Path | None:
 
 
 def _scenario(config: RunConfig) -> Scenario:
+    from scenario import load_scenario  # loaded on use: pydantic and shapely start slowly
+
     try:
         return config.resolved or load_scenario(config.scenario)
     except ScenarioError as exc:
@@ -215,7 +221,7 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
             config.mode,
             nmpc.model,
             nmpc.solver,
-            scenario.label if config.layout != "processes" else str(scenario_file.resolve()),
+            scenario.label if scenario.is_builtin else str(scenario_file.resolve()),
             nmpc.N,
             nmpc,
             keys,
@@ -228,7 +234,7 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
         components = Components(spec)
         stack.callback(components.close)
         components.start()
-        _wait_ready(plant, keys)
+        _wait_ready(plant, keys, components)
         context = RunContext(config, keys, plant, components, (recorder, can_log, mcap))
         hooks.on_start(context)
         started.append(True)
@@ -340,16 +346,24 @@ def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:
     return BusConfig("virtual", f"tractor-sil-{uuid.uuid4().hex[:8]}")
 
 
-def _wait_ready(plant: PlantNode, keys: KeySpace) -> None:
-    """Both the controller's and the gateway's liveliness tokens are visible to the plant."""
-    deadline = time.monotonic() + READY_TIMEOUT_S
+def _wait_ready(plant: PlantNode, keys: KeySpace, components: Components) -> None:
+    """Both the controller's and the gateway's liveliness tokens are visible to the plant.
+
+    Components started elsewhere get READY_TIMEOUT_S; our own child processes may take longer
+    on a loaded machine (the controller compiles its solver), as long as they are alive: one
+    that exits ends the wait at once with its return code."""
+    timeout = CHILD_READY_TIMEOUT_S if components.processes else READY_TIMEOUT_S
+    deadline = time.monotonic() + timeout
     missing = ["controller", "gateway"]
     while missing and time.monotonic() < deadline:
         missing = [c for c in missing if not _alive(plant, keys.alive(c))]
+        for name, process in components.processes.items():
+            if name in missing and process.poll() is not None:
+                raise RunError(f"the {name} process exited with rc {process.returncode}")
         if missing:
             time.sleep(0.05)
     if missing:
-        raise RunError(f"component(s) {missing} did not come up within {READY_TIMEOUT_S:.0f} s")
+        raise RunError(f"component(s) {missing} did not come up within {timeout:.0f} s")
 
 
 def _alive(plant: PlantNode, key: str) -> bool:

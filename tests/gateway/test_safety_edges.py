@@ -155,6 +155,7 @@ def test_curvature_is_undefined_below_the_minimum_speed() -> None:
 
 # -- gateway shutdown -------------------------------------------------------------------------------
 def test_shutdown_sends_off_with_reason_none_and_zero_iso_commands() -> None:
+
     from contract import Command
 
     core = session_core()
