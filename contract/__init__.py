@@ -6,6 +6,7 @@ Dependency-light on purpose (stdlib only) so that third-party tools can vendor o
 from contract.codec import VERSION, decode, encode, encoding
 from contract.errors import ContractError
 from contract.keys import KeySpace
+from contract.measurement import Measurement, Reading, StateEstimate
 from contract.messages import (
     COMMAND_MODES,
     ECU_STATES,
@@ -34,10 +35,13 @@ __all__ = [
     "EcuStatus",
     "GatewayAck",
     "KeySpace",
+    "Measurement",
     "Plan",
     "PlantState",
+    "Reading",
     "SolveReply",
     "SolveRequest",
+    "StateEstimate",
     "ZenohEndpoints",
     "decode",
     "encode",

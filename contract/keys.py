@@ -33,8 +33,18 @@ class KeySpace:
         return f"{self.root}/plant/state"
 
     @property
+    def plant_measurement(self) -> str:
+        """The sensors' readings (contract.measurement), beside the true plant/state."""
+        return f"{self.root}/plant/measurement"
+
+    @property
     def nmpc_cmd(self) -> str:
         return f"{self.root}/nmpc/cmd"
+
+    @property
+    def nmpc_estimate(self) -> str:
+        """The sensed controller's state estimate (contract.measurement.StateEstimate)."""
+        return f"{self.root}/nmpc/estimate"
 
     @property
     def nmpc_plan(self) -> str:

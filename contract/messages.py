@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from contract import fields as f
+from contract.measurement import Measurement, StateEstimate
 
 STATE_NAMES = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")
 INPUT_NAMES = ("v_f", "omega1", "omega2")
@@ -336,4 +337,6 @@ MESSAGE_TYPES: tuple[type, ...] = (
     SolveReply,
     ConfigMessage,
     GatewayAck,
+    Measurement,
+    StateEstimate,
 )

@@ -125,6 +125,10 @@ class Guidance:
             return self._accept(int(t), result)
         return self._fail(int(t), result)
 
+    def standstill(self, t: int, status: str) -> Command:
+        """A stop command (ramped within the rate limits) that does not latch: no state yet."""
+        return self._stop(int(t), status, 0.0, 0)
+
     # -- policy ---------------------------------------------------------------------------
     def _solve(self, z: np.ndarray, window: np.ndarray) -> SolveResult:
         try:

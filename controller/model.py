@@ -194,3 +194,27 @@ def _e_np(theta: float) -> np.ndarray:
 
 def _e(theta: ca.SX) -> ca.SX:
     return ca.vertcat(ca.cos(theta), ca.sin(theta))
+
+
+ACTUATED_STATE_NAMES: tuple[str, ...] = (*STATE_NAMES, "gamma_cmd", "phi_cmd", "v_act")
+
+
+def actuated_dynamics(
+    p: VehicleParams, tau_gamma: float = 0.0, tau_phi: float = 0.0, tau_v: float = 0.0
+) -> ca.Function:
+    """f(xa, u) with the plant's first-order servo lags, xa = [x, gamma_cmd, phi_cmd, v_act].
+
+    As in the FMU: gamma_cmd integrates omega1 and gamma follows it, gamma' = (gamma_cmd - gamma)
+    / tau_gamma (phi likewise), v_act' = (v_f - v_act) / tau_v; a zero tau is no lag at all.
+    """
+    xa = ca.SX.sym("xa", NX + 3)
+    u = ca.SX.sym("u", NU)
+    gamma_cmd, phi_cmd, v_act = xa[NX], xa[NX + 1], xa[NX + 2]
+    v = v_act if tau_v > 0 else u[0]
+    w1 = (gamma_cmd - xa[3]) / tau_gamma if tau_gamma > 0 else u[1]
+    w2 = (phi_cmd - xa[5]) / tau_phi if tau_phi > 0 else u[2]
+    xdot = dynamics(p)(xa[:NX], ca.vertcat(v, w1, w2))
+    dv = (u[0] - v_act) / tau_v if tau_v > 0 else 0.0
+    return ca.Function(
+        "f_actuated", [xa, u], [ca.vertcat(xdot, u[1], u[2], dv)], ["x", "u"], ["xdot"]
+    )

@@ -417,10 +417,12 @@ def _check_positive(name: str, value: object) -> None:
         raise ValueError(f"{name} must be > 0, got {value}")
 
 
-SCENARIOS = ("paper-field",)  # named paths, for the command line and the config queryable
+# named paths, for the command line and the config queryable; the "-realistic" ones drive the
+# paper's field with a real tractor's sensors and actuators (sil.realism)
+SCENARIOS = ("paper-field", "paper-field-realistic", "paper-field-realistic-no-hitch")
 
 
 def scenario_reference(name: str, Ts: float) -> ReferencePath:
-    if name == "paper-field":
+    if name in SCENARIOS:
         return paper_field(Ts=Ts)
     raise ValueError(f"unknown scenario {name!r}; known: {SCENARIOS}")

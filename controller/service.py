@@ -25,10 +25,12 @@ from contract import (
     ConfigMessage,
     ContractError,
     KeySpace,
+    Measurement,
     Plan,
     PlantState,
     SolveReply,
     SolveRequest,
+    StateEstimate,
     decode,
     encode,
     encoding,
@@ -39,6 +41,7 @@ from controller.guidance import Command as GuidanceCommand
 from controller.guidance import Guidance
 from controller.model import VehicleParams
 from controller.reference import scenario_reference
+from controller.sensed import SensedGuidance, SensingConfig
 
 log = logging.getLogger("tractor_sil.controller")
 
@@ -66,8 +69,10 @@ class NmpcService:
         keys: KeySpace | None = None,
         scenario: str = "paper-field",
         reference: np.ndarray | None = None,
+        sensing: SensingConfig | None = None,
     ) -> None:
         self.session = session
+        self.sensing = sensing  # None: steer by plant/state; else by plant/measurement via an EKF
         self.keys = keys or KeySpace()
         self.stats = ServiceStats()
         self._lock = threading.Lock()  # guards the guidance objects against a config swap
@@ -75,6 +80,7 @@ class NmpcService:
         self._scenario = scenario
         self._reference = reference
         self.guidance, self._oneshot = self._build(config)
+        self.sensed = SensedGuidance(self.guidance, sensing) if sensing is not None else None
         self._token: zenoh.LivelinessToken | None = None
         self._threads: list[threading.Thread] = []
         self._declare()
@@ -95,10 +101,14 @@ class NmpcService:
         }
         self._cmd_pub = s.declare_publisher(k.nmpc_cmd, encoding=encoding(Command), **cyclic)
         self._plan_pub = s.declare_publisher(k.nmpc_plan, encoding=encoding(Plan), **cyclic)
+        self._estimate_pub = s.declare_publisher(
+            k.nmpc_estimate, encoding=encoding(StateEstimate), **cyclic
+        )
         self._states: Mailbox[bytes] = Mailbox(256)
         self._queries: Mailbox[tuple[str, zenoh.Query]] = Mailbox(32)
         self._state_sub = s.declare_subscriber(
-            k.plant_state, lambda sample: self._states.put(sample.payload.to_bytes())
+            k.plant_state if self.sensing is None else k.plant_measurement,
+            lambda sample: self._states.put(sample.payload.to_bytes()),
         )
         self._solve_q = s.declare_queryable(
             k.nmpc_solve, lambda query: self._queries.put(("solve", query))
@@ -133,6 +143,7 @@ class NmpcService:
             self._config_q,
             self._cmd_pub,
             self._plan_pub,
+            self._estimate_pub,
         ):
             entity.undeclare()
 
@@ -144,6 +155,9 @@ class NmpcService:
 
     # -- cyclic path: plant state -> command -------------------------------------------------
     def _state_loop(self) -> None:
+        if self.sensed is not None:
+            self._measurement_loop()
+            return
         while not self._stop.is_set():
             states = [s for s in map(self._decode_state, self._states.get_all(POLL_S)) if s]
             if states:
@@ -177,6 +191,62 @@ class NmpcService:
         plan = to_plan(cmd, state.seq, state.t, config.Ts, config.vehicle, config.model)
         if plan is not None:
             self._plan_pub.put(encode(plan))
+        self._set_healthy(not stopping)
+
+    # -- cyclic path with sensing: plant measurement -> estimate -> command -----------------
+    def _measurement_loop(self) -> None:
+        """Every measurement is fused (readings must not be lost), only the newest is answered."""
+        while not self._stop.is_set():
+            messages = [m for m in map(self._decode_measurement, self._states.get_all(POLL_S)) if m]
+            for i, m in enumerate(messages):
+                self._on_measurement(m, answer=i == len(messages) - 1)
+            self.stats.skipped += max(0, len(messages) - 1)
+
+    def _decode_measurement(self, payload: bytes) -> Measurement | None:
+        try:
+            return decode(payload, Measurement)
+        except ContractError as exc:
+            self.stats.rejected += 1
+            log.error("rejected plant measurement: %s", exc)
+            return None
+
+    def _on_measurement(self, m: Measurement, answer: bool) -> None:
+        assert self.sensed is not None
+        if not answer:  # fused, not answered: no command was sent for it
+            with self._lock:
+                self.sensed.ekf.receive(m.readings, m.t)
+            self.stats.states += 1
+            return
+        try:
+            with self._lock:
+                cmd = self.sensed.step(m.readings, m.seq, m.t)
+                stopping = self.guidance.stopping
+                config = self.guidance.config
+                estimate = self.sensed.last_estimate
+                ekf = self.sensed.ekf
+                counts = (ekf.accepted, dict(ekf.rejected))
+        except ValueError as exc:
+            self.stats.rejected += 1
+            log.error("no command for measurement seq %d: %s", m.seq, exc)
+            return
+        self.stats.states += 1
+        self.stats.commands += 1
+        self._cmd_pub.put(encode(to_command(cmd, m.seq, m.t)))
+        plan = to_plan(cmd, m.seq, m.t, config.Ts, config.vehicle, config.model)
+        if plan is not None:
+            self._plan_pub.put(encode(plan))
+        if estimate is not None:
+            message = StateEstimate(
+                m.seq,
+                m.t,
+                estimate.t_est,
+                estimate.t_state,
+                tuple(map(float, estimate.x)),
+                tuple(map(float, estimate.std)),
+                counts[0],
+                counts[1],
+            )
+            self._estimate_pub.put(encode(message))
         self._set_healthy(not stopping)
 
     # -- queries --------------------------------------------------------------------------
@@ -254,6 +324,8 @@ class NmpcService:
             raise
         with self._lock:
             self.guidance, self._oneshot = guidance, oneshot
+            if self.sensed is not None:
+                self.sensed.guidance = guidance
         log.info("controller config updated: %s", sorted(changes))
 
 

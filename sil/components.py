@@ -15,6 +15,7 @@ import can
 from contract import KeySpace, loopback
 from contract.zenoh_session import open_session
 from controller.config import NmpcConfig
+from controller.sensed import SensingConfig
 from controller.service import NmpcService
 from gateway.bridge import Gateway, GatewayConfig
 from gateway.bus import BusConfig, open_bus
@@ -43,6 +44,7 @@ class ComponentSpec:
     bus: BusConfig
     ports: dict[str, int]
     wrap_gateway_bus: BusWrapper | None = None  # inline only: e.g. a fault-injecting bus
+    sensing: SensingConfig | None = None  # inline only: the controller steers by measurements
 
 
 class Components:
@@ -70,7 +72,7 @@ class Components:
             return
         self._controller_session = open_session(mesh(s.ports, "controller"))
         self._service = NmpcService(
-            self._controller_session, s.nmpc, keys=s.keys, scenario=s.scenario
+            self._controller_session, s.nmpc, keys=s.keys, scenario=s.scenario, sensing=s.sensing
         ).start()
 
     def stop_controller(self, *, kill: bool = False) -> None:

@@ -23,6 +23,7 @@ from contract import (
     ContractError,
     GatewayAck,
     KeySpace,
+    Measurement,
     PlantState,
     decode,
     encode,
@@ -33,8 +34,11 @@ from contract.mailbox import Mailbox
 from contract.zenoh_session import open_session
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
+from controller.model import VehicleParams
 from gateway.ecu_rules import EcuOutput, EcuRulesConfig
+from sil.actuators import ActuatorConfig, Actuators
 from sil.fmu_plant import FmuPlant
+from sil.sensors import SensorsConfig, SensorSuite
 from sil.virtual_ecu import VirtualEcu
 
 log = logging.getLogger("tractor_sil.plant")
@@ -56,6 +60,8 @@ class PlantNodeConfig:
     latency_steps: int = 0  # the published measurement is this many steps old
     seed: int = 0
     ecu: EcuRulesConfig = field(default_factory=EcuRulesConfig)
+    sensors: SensorsConfig | None = None  # publish plant/measurement from these sensors
+    actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
 
     def __post_init__(self) -> None:
         if self.mode not in ("lockstep", "realtime"):
@@ -114,6 +120,19 @@ class PlantNode:
             priority=zenoh.Priority.REAL_TIME,
             express=True,
         )
+        self._measurement_pub = self.session.declare_publisher(
+            config.keys.plant_measurement,
+            encoding=encoding(Measurement),
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=zenoh.Priority.REAL_TIME,
+            express=True,
+        )
+        self.actuators = Actuators(config.actuators)
+        self.sensors = (
+            SensorSuite(config.sensors, _plant_geometry(config.params), config.Ts)
+            if config.sensors is not None
+            else None
+        )
         self._token = self.session.liveliness().declare_token(config.keys.alive("plant"))
 
     def step(self, k: int) -> StepRecord:
@@ -125,11 +144,16 @@ class PlantNode:
         self._state_pub.put(
             encode(PlantState(seq=k, t=t, x=tuple(map(float, x_pub)), u_applied=self._u_applied))
         )
+        if self.sensors is not None:  # published after the truth: the sensed controller's trigger
+            readings = self.sensors.step(k, x_true)
+            message = Measurement(seq=k, t=t, readings=readings, u_applied=self._u_applied)
+            self._measurement_pub.put(encode(message))
         acked = self._receive_command(k, t)
         applied = self.ecu.inputs(t)
-        self.plant.set_inputs(applied.v_f, applied.omega1, applied.omega2)
+        inputs = self.actuators.apply(applied.v_f, applied.omega1, applied.omega2)
+        self.plant.set_inputs(*inputs)
         self.plant.do_step(self.config.Ts)
-        self._u_applied = (applied.v_f, applied.omega1, applied.omega2)
+        self._u_applied = inputs
         after = self.plant.outputs()
         self.ecu.send_state(t, after["gamma"], after["phi"], applied.v_f)
         return StepRecord(k, t, x_true, outputs, x_pub, applied, acked)
@@ -192,3 +216,9 @@ class PlantNode:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _plant_geometry(params: Mapping[str, float]) -> VehicleParams:
+    """The true geometry the sensors see: the FMU's parameters over the paper's defaults."""
+    names = ("L_f", "L_r", "d1", "d2")
+    return VehicleParams(**{n: float(params[n]) for n in names if n in params})

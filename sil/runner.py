@@ -32,12 +32,15 @@ from controller.reference import ReferencePath, scenario_reference
 from gateway.bus import BusConfig
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
+from sil.estimation_metrics import EstimateLog, estimation_metrics
+from sil.faults.bus import FaultyBus
 from sil.fmu_plant import FmuError
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
 from sil.plant_node import PlantNode, PlantNodeConfig, StepRecord
 from sil.ports import free_loopback_ports
 from sil.progress import Progress
+from sil.realism import Realism, profile_for
 from sil.recorders import CanRecorder, ZenohRecorder
 
 log = logging.getLogger("tractor_sil.run")
@@ -66,6 +69,13 @@ class RunConfig:
     progress: bool = True
     plant_zenoh: str | Path | None = None  # external layout: the plant's Zenoh config
     allow_remote: bool = False
+    realism: Realism | None = None  # default: the scenario's built-in profile (sil.realism)
+
+    def effective_realism(self) -> Realism:
+        """What the run adds to the ideal loop (nothing for paper-field)."""
+        if self.realism is not None:
+            return self.realism
+        return profile_for(self.scenario) or Realism()
 
 
 @dataclass
@@ -105,6 +115,9 @@ class RunHooks:
 
 def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     hooks = hooks or RunHooks()
+    realism = config.effective_realism()
+    if realism.sensing is not None and config.layout != "inline":
+        raise RunError("the sensed (robust) controller runs in the inline layout only, for now")
     out = prepare_output_dir(config.out)
     nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon)
     reference = scenario_reference(config.scenario, nmpc.Ts)
@@ -117,7 +130,9 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     with ExitStack() as stack:
         bus = _bus(stack, config)
         mcap = stack.enter_context(McapLog(out / "run.mcap"))
-        plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, reference))
+        plant = stack.enter_context(_plant(config, keys, bus, ports, nmpc, reference, realism))
+        estimates = EstimateLog(plant.session, keys)
+        stack.callback(estimates.close)
         recorder = ZenohRecorder(
             plant.session, keys, mcap, lambda: plant.plant.time
         )  # the plant's session sees all
@@ -135,7 +150,8 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
             keys,
             bus,
             ports,
-            wrap_gateway_bus=hooks.wrap_gateway_bus,
+            wrap_gateway_bus=_gateway_bus_wrapper(hooks, realism),
+            sensing=realism.sensing,
         )
         components = Components(spec)
         stack.callback(components.close)
@@ -148,6 +164,9 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     if loop.exit_reason == "completed" and (error := _output_error(context)):
         loop.exit_reason = f"output_error: {error}"  # failed while the files were closed
     metrics = _metrics(loop, reference, recorder.commands, plant, gateway_counts, can_log.frames)
+    if realism.sensing is not None:
+        truth = np.array([r.x_true for r in loop.records])
+        metrics["estimation"] = estimation_metrics(estimates.snapshot(), truth, nmpc.Ts)
     try:
         _write(out, loop, reference, recorder.commands, metrics, config)
     except OSError as exc:
@@ -199,8 +218,11 @@ def _plant(
     ports: dict[str, int],
     nmpc: NmpcConfig,
     reference: ReferencePath,
+    realism: Realism,
 ) -> Iterator[PlantNode]:
     x0 = start_state(nmpc, reference)
+    # A lost CAN frame makes the lockstep ECU wait out the deadline: keep that wait short.
+    deadline_s = min(config.deadline_s, 0.5) if realism.can_loss > 0 else config.deadline_s
     node_config = PlantNodeConfig(
         keys=keys,
         zenoh_config=config.plant_zenoh or mesh(ports, "plant"),
@@ -208,17 +230,27 @@ def _plant(
         bus=bus,
         mode=config.mode,
         Ts=nmpc.Ts,
-        deadline_s=config.deadline_s,
-        params=config.fmu_params,
+        deadline_s=deadline_s,
+        params={**realism.fmu_params, **config.fmu_params},
         initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
         noise_std=config.noise_std,
         latency_steps=config.latency_steps,
+        sensors=realism.sensors,
+        actuators=realism.actuators,
     )
     node = PlantNode(node_config)
     try:
         yield node
     finally:
         node.close()
+
+
+def _gateway_bus_wrapper(hooks: RunHooks, realism: Realism) -> BusWrapper | None:
+    """The hooks' wrapper, else the profile's frame loss (both directions) on the gateway's bus."""
+    if hooks.wrap_gateway_bus is not None or realism.can_loss == 0:
+        return hooks.wrap_gateway_bus
+    p = realism.can_loss
+    return lambda bus: FaultyBus(bus, drop_p=p, drop_rx_p=p, seed=7)
 
 
 def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:

@@ -10,6 +10,7 @@ from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
 from controller.reference import SCENARIOS
 from sil.commands.common import add_output_arguments, output_dir, setup_logging
+from sil.realism import profile_for
 from sil.report import write_report
 from sil.runner import RunConfig, RunError, run_sil
 
@@ -43,14 +44,37 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--latency-steps", type=int, default=0, help="the published state is K steps old"
     )
+    p.add_argument(
+        "--robust",
+        choices=("on", "off"),
+        help="realistic scenarios: the sensed controller (EKF + delay compensation, default on) "
+        "or today's controller handed the true state (off)",
+    )
     add_output_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
+    realism = profile_for(args.scenario)
+    if args.robust is not None:
+        if realism is None:
+            print(
+                f"tractor-sil run: --robust needs a realistic scenario, not {args.scenario}",
+                file=sys.stderr,
+            )
+            return 2
+        realism = realism.with_controller(args.robust == "on")
+    if realism is not None and (args.latency_steps or any(args.noise)):
+        print(
+            "tractor-sil run: --noise / --latency-steps are the ideal plant's shortcuts; a "
+            "realistic scenario models sensors and latency itself",
+            file=sys.stderr,
+        )
+        return 2
     out = output_dir(args, args.controller)
     config = RunConfig(
+        realism=realism,
         out=out,
         scenario=args.scenario,
         controller=args.controller,

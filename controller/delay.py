@@ -1,0 +1,117 @@
+"""Delay compensation: the state the command will meet, not the one that was measured.
+
+A command computed at time t takes effect at t + command_delay_s (CAN cycle, ECU latch, valve);
+the newest estimate is for an earlier instant (the measurement's time stamp). The predictor carries
+the estimate forward over that gap with the commands already sent, each in force from the instant
+it took effect. The model is the paper's, with the plant's servo lags where configured
+(controller.model.actuated_dynamics)."""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from controller.model import NU, NX, VehicleParams, actuated_dynamics
+
+NXA = NX + 3  # with gamma_cmd, phi_cmd, v_act
+MAX_SUBSTEP_S = 0.025  # RK4 step: a quarter of Ts, an eighth of a 0.2 s lag
+
+
+def _check(name: str, value: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= high:
+        raise ValueError(f"{name} must be a number in [0, {high}], got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Lags:
+    """The plant's first-order servo lags as the controller models them (s; 0 = none)."""
+
+    tau_gamma: float = 0.0
+    tau_phi: float = 0.0
+    tau_v: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("tau_gamma", "tau_phi", "tau_v"):
+            _check(f"lags.{name}", getattr(self, name), 5.0)
+
+
+class Predictor:
+    """x(t0) -> x(t1) under a known input, with its Jacobian (RK4 on the actuated model)."""
+
+    def __init__(self, vehicle: VehicleParams, lags: Lags) -> None:
+        f = actuated_dynamics(vehicle, lags.tau_gamma, lags.tau_phi, lags.tau_v)
+        x, u, dt = ca.SX.sym("x", NXA), ca.SX.sym("u", NU), ca.SX.sym("dt")
+        steps = 4
+        h = dt / steps
+        xn = x
+        for _ in range(steps):
+            k1 = f(xn, u)
+            k2 = f(xn + h / 2 * k1, u)
+            k3 = f(xn + h / 2 * k2, u)
+            k4 = f(xn + h * k3, u)
+            xn = xn + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        self._step = ca.Function("F", [x, u, dt], [xn])
+        self._step_jac = ca.Function("FA", [x, u, dt], [xn, ca.jacobian(xn, x)])
+        self.lags = lags
+
+    def step(self, x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+        for h in _pieces(dt):
+            x = np.asarray(self._step(x, u, h)).ravel()
+        return x
+
+    def step_with_jacobian(
+        self, x: np.ndarray, u: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        A = np.eye(NXA)
+        for h in _pieces(dt):
+            xn, J = self._step_jac(x, u, h)
+            x, A = np.asarray(xn).ravel(), np.asarray(J) @ A
+        return x, A
+
+
+def _pieces(dt: float) -> list[float]:
+    """Split dt so each RK4 call (4 substeps) spans at most 4 * MAX_SUBSTEP_S."""
+    n = max(1, int(np.ceil(dt / (4 * MAX_SUBSTEP_S) - 1e-9)))
+    return [dt / n] * n if dt > 0 else []
+
+
+class CommandHistory:
+    """The commands sent, each with the instant it takes effect; before the first one: rest."""
+
+    def __init__(self, keep_s: float = 5.0) -> None:
+        self.keep_s = keep_s
+        self._t: list[float] = []
+        self._u: list[np.ndarray] = []
+
+    def record(self, t_effect: float, u: np.ndarray) -> None:
+        if self._t and t_effect < self._t[-1]:
+            raise ValueError(f"commands must take effect in order, {t_effect} < {self._t[-1]}")
+        self._t.append(float(t_effect))
+        self._u.append(np.asarray(u, dtype=float).copy())
+        while len(self._t) > 2 and self._t[1] < t_effect - self.keep_s:
+            del self._t[0], self._u[0]
+
+    def at(self, t: float) -> np.ndarray:
+        i = bisect.bisect_right(self._t, t + 1e-9) - 1
+        return self._u[i] if i >= 0 else np.zeros(NU)
+
+    def segments(self, t0: float, t1: float) -> list[tuple[float, np.ndarray]]:
+        """(duration, input) pieces covering [t0, t1]."""
+        if t1 <= t0:
+            return []
+        cuts = [t for t in self._t if t0 + 1e-9 < t < t1 - 1e-9]
+        edges = [t0, *cuts, t1]
+        return [(b - a, self.at(a)) for a, b in zip(edges, edges[1:], strict=False)]
+
+
+def predict(
+    predictor: Predictor, history: CommandHistory, x: np.ndarray, t0: float, t1: float
+) -> np.ndarray:
+    """The state at t1 from the one at t0 under the commands in force in between."""
+    for dt, u in history.segments(t0, t1):
+        x = predictor.step(x, u, dt)
+    return x

@@ -1,0 +1,275 @@
+"""EKF state estimator on the paper's model and the tractor's sensor model.
+
+State: the plant's six [x_t, y_t, theta_r, gamma, beta, phi] plus the servo-lag states
+[gamma_cmd, phi_cmd, v_act] (controller.delay.Predictor; with no lags configured they just follow
+the commands). Readings (contract.measurement) are checked one by one before anything is fused:
+non-finite, out of range, from the future, out of order or duplicated (per sensor), stale (older
+than max_age_s), no fix, or an outlier by the innovation's Mahalanobis distance (chi-square gate).
+Each rejection is counted and logged; a rejected reading changes nothing. Readings are fused in
+time order after a `fusion_delay_s` hold, so sensors of different latencies need not arrive in
+order; the estimate then stands at the newest fused reading's time stamp."""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import logging
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from contract.measurement import Reading
+from controller.delay import NXA, CommandHistory, Lags, Predictor
+from controller.model import ACTUATED_STATE_NAMES, VehicleParams
+
+log = logging.getLogger("tractor_sil.estimator")
+
+BODIES = ("front", "rear")
+REJECTIONS = (
+    "non_finite",
+    "out_of_range",
+    "future",
+    "out_of_order",
+    "duplicate",
+    "stale",
+    "no_fix",
+    "outlier",
+    "unknown_sensor",
+)
+CHI2_999 = {1: 10.83, 2: 13.82, 3: 16.27}  # chi-square 99.9 % quantiles by dimension
+POSITION_LIMIT = 1e5
+ANGLE_LIMIT = math.pi / 2
+HEADING_LIMIT = math.pi + 1e-9  # headings arrive wrapped
+MAX_STD = {"gnss": 100.0, "heading": 1.0, "gamma": 1.0, "phi": 1.0, "beta": 1.0}
+
+
+def _positive(owner: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise ValueError(f"{owner} must be a number > 0, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{owner} must be finite, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    gnss_body: str = "front"  # the antenna's body and its lever arm from the joint (m)
+    gnss_lever_arm: float = 1.5
+    lags: Lags = field(default_factory=Lags)
+    # process noise density per state (units/sqrt(s)): model error, slip, the trailer's geometry
+    process_std: tuple[float, ...] = (0.02, 0.02, 0.005, 0.01, 0.02, 0.01, 0.01, 0.01, 0.05)
+    initial_std: tuple[float, ...] = (0.05, 0.05, 0.02, 0.01, 0.1, 0.01, 0.01, 0.01, 0.05)
+    gating: bool = True
+    max_age_s: float = 0.5  # an older reading is stale
+    fusion_delay_s: float = 0.0  # hold readings this long, then fuse them in time order
+    position_timeout_s: float = 1.0  # without a valid position this long: controlled stop
+
+    def __post_init__(self) -> None:
+        if self.gnss_body not in BODIES:
+            raise ValueError(f"estimator.gnss_body must be one of {BODIES}, got {self.gnss_body!r}")
+        if not isinstance(self.gnss_lever_arm, int | float) or abs(self.gnss_lever_arm) > 10:
+            raise ValueError(
+                f"estimator.gnss_lever_arm must be within ±10 m, got {self.gnss_lever_arm!r}"
+            )
+        if not isinstance(self.lags, Lags):
+            raise ValueError("estimator.lags must be a Lags")
+        for name in ("process_std", "initial_std"):
+            values = getattr(self, name)
+            if len(values) != NXA:
+                raise ValueError(f"estimator.{name} needs {NXA} values {ACTUATED_STATE_NAMES}")
+            for v in values:
+                _positive(f"estimator.{name}", v)
+        for name in ("max_age_s", "position_timeout_s"):
+            _positive(f"estimator.{name}", getattr(self, name))
+        if (
+            not isinstance(self.fusion_delay_s, int | float)
+            or not 0 <= self.fusion_delay_s < self.max_age_s
+        ):
+            raise ValueError("estimator.fusion_delay_s must be in [0, max_age_s)")
+        if not isinstance(self.gating, bool):
+            raise ValueError("estimator.gating must be true or false")
+
+
+def _antenna(p: VehicleParams, body: str, lever: float) -> ca.Function:
+    """[x, y, heading] of the antenna as a function of the state, with its Jacobian."""
+    x = ca.SX.sym("x", NXA)
+    theta_r, gamma, beta = x[2], x[3], x[4]
+
+    def e(a: ca.SX) -> ca.SX:
+        return ca.vertcat(ca.cos(a), ca.sin(a))
+
+    joint = x[0:2] + p.d2 * e(theta_r - beta) + (p.d1 + p.L_r) * e(theta_r)
+    heading = theta_r + gamma if body == "front" else theta_r
+    pos = joint + lever * e(heading) if body == "front" else joint - lever * e(heading)
+    h = ca.vertcat(pos, heading)
+    return ca.Function("antenna", [x], [h, ca.jacobian(h, x)])
+
+
+class Ekf:
+    def __init__(
+        self,
+        config: EstimatorConfig,
+        vehicle: VehicleParams,
+        history: CommandHistory,
+        predictor: Predictor | None = None,
+    ) -> None:
+        self.config, self.vehicle, self.history = config, vehicle, history
+        self.predictor = predictor or Predictor(vehicle, config.lags)
+        self._antenna = _antenna(vehicle, config.gnss_body, config.gnss_lever_arm)
+        self._q = np.asarray(config.process_std) ** 2
+        self.x: np.ndarray | None = None  # None until initialised
+        self.P = np.diag(np.asarray(config.initial_std) ** 2)
+        self.t = 0.0
+        self.rejected: Counter[str] = Counter()
+        self.accepted = 0
+        self.last_position_t: float | None = None
+        self._last_t: dict[str, float] = {}  # per sensor: newest time stamp seen
+        self._pending: list[tuple[float, int, Reading]] = []
+        self._order = itertools.count()
+
+    # -- start ------------------------------------------------------------------------------
+    def initialise(self, x0: np.ndarray, t: float, P0: np.ndarray | None = None) -> None:
+        x = np.zeros(NXA)
+        x[: len(x0)] = x0
+        if len(x0) == 6:
+            x[6], x[7] = x[3], x[5]
+        self.x, self.t = x, float(t)
+        if P0 is not None:
+            self.P = np.array(P0, dtype=float)
+        self.last_position_t = float(t)
+
+    def _initialise_from(self, r: Reading, angles: dict[str, float]) -> None:
+        """From the first valid GNSS fix and the angle readings next to it (beta: 0 if unknown)."""
+        c, p = self.config, self.vehicle
+        gamma, phi, beta = (angles.get(k, 0.0) for k in ("gamma", "phi", "beta"))
+        heading = r.values["heading"]
+        theta_r = heading - gamma if c.gnss_body == "front" else heading
+        e = lambda a: np.array([math.cos(a), math.sin(a)])  # noqa: E731
+        arm = c.gnss_lever_arm * e(heading) * (1 if c.gnss_body == "front" else -1)
+        joint = np.array([r.values["x"], r.values["y"]]) - arm
+        trailer = joint - (p.d1 + p.L_r) * e(theta_r) - p.d2 * e(theta_r - beta)
+        self.initialise(np.array([*trailer, theta_r, gamma, beta, phi]), r.t)
+        log.info("estimator initialised at t=%.2f s from a %s GNSS fix", r.t, r.quality)
+
+    # -- readings ---------------------------------------------------------------------------
+    def receive(self, readings: tuple[Reading, ...], now: float) -> None:
+        """Check each reading on arrival; fuse the held ones that are due, in time order."""
+        for r in readings:
+            reason = self._check(r, now)
+            if reason is not None:
+                self._reject(r, reason)
+                continue
+            self._last_t[r.sensor] = r.t
+            heapq.heappush(self._pending, (r.t, next(self._order), r))
+        due = now - self.config.fusion_delay_s + 1e-9
+        batch: list[Reading] = []
+        while self._pending and self._pending[0][0] <= due:
+            batch.append(heapq.heappop(self._pending)[2])
+        if self.x is None:
+            self._try_initialise(batch)
+        for r in batch:
+            self._fuse(r)
+
+    def _check(self, r: Reading, now: float) -> str | None:
+        if r.sensor not in ("gnss", "gamma", "phi", "beta"):
+            return "unknown_sensor"
+        if r.sensor == "gnss" and r.quality == "none":
+            return "no_fix"
+        values = [*r.values.values(), *r.std.values()]
+        if not all(math.isfinite(v) for v in values):
+            return "non_finite"
+        if not _in_range(r):
+            return "out_of_range"
+        if r.t > now + 1e-6:
+            return "future"
+        last = self._last_t.get(r.sensor)
+        if last is not None and r.t == last:
+            return "duplicate"
+        if last is not None and r.t < last or (self.x is not None and r.t < self.t - 1e-9):
+            return "out_of_order"
+        if now - r.t > self.config.max_age_s + 1e-9:
+            return "stale"
+        return None
+
+    def _reject(self, r: Reading, reason: str) -> None:
+        self.rejected[reason] += 1
+        level = logging.DEBUG if reason == "no_fix" else logging.WARNING
+        log.log(level, "estimator rejected a %s reading (t=%.3f s): %s", r.sensor, r.t, reason)
+
+    def _try_initialise(self, batch: list[Reading]) -> None:
+        fixes = [r for r in batch if r.sensor == "gnss"]
+        if not fixes:
+            return
+        angles = {r.sensor: r.values[r.sensor] for r in batch if r.sensor != "gnss"}
+        self._initialise_from(fixes[0], angles)
+
+    # -- EKF --------------------------------------------------------------------------------
+    def predict_to(self, t: float) -> None:
+        assert self.x is not None
+        for dt, u in self.history.segments(self.t, t):
+            self.x, A = self.predictor.step_with_jacobian(self.x, u, dt)
+            self.P = A @ self.P @ A.T + np.diag(self._q * dt)
+        self.t = max(self.t, t)
+
+    def _fuse(self, r: Reading) -> None:
+        if self.x is None:
+            return
+        self.predict_to(r.t)
+        z, h, H, std, wrap = self._model(r)
+        nu = z - h
+        if wrap is not None:
+            nu[wrap] = (nu[wrap] + math.pi) % (2 * math.pi) - math.pi
+        S = H @ self.P @ H.T + np.diag(std**2)
+        try:
+            S_inv_nu = np.linalg.solve(S, nu)
+        except np.linalg.LinAlgError:
+            self._reject(r, "outlier")
+            return
+        if self.config.gating and float(nu @ S_inv_nu) > CHI2_999[len(nu)]:
+            self._reject(r, "outlier")
+            return
+        K = self.P @ H.T @ np.linalg.inv(S)
+        self.x = self.x + K @ nu
+        I_KH = np.eye(NXA) - K @ H
+        self.P = I_KH @ self.P @ I_KH.T + K @ np.diag(std**2) @ K.T  # Joseph form: stays PSD
+        self.accepted += 1
+        if r.sensor == "gnss":
+            self.last_position_t = r.t
+
+    def _model(
+        self, r: Reading
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int | None]:
+        """Measured z, predicted h(x), Jacobian H, sigma, index of a wrapped angle (or None)."""
+        assert self.x is not None
+        if r.sensor == "gnss":
+            hx, Hx = self._antenna(self.x)
+            z = np.array([r.values["x"], r.values["y"], r.values["heading"]])
+            std = np.array([r.std.get(k, 0.01) for k in ("x", "y", "heading")])
+            return z, np.asarray(hx).ravel(), np.asarray(Hx), np.maximum(std, 1e-6), 2
+        i = ACTUATED_STATE_NAMES.index(r.sensor)
+        H = np.zeros((1, NXA))
+        H[0, i] = 1.0
+        std = np.array([max(r.std.get(r.sensor, math.radians(0.1)), 1e-6)])
+        return np.array([r.values[r.sensor]]), self.x[i : i + 1].copy(), H, std, None
+
+    @property
+    def std(self) -> np.ndarray:
+        return np.sqrt(np.maximum(np.diag(self.P), 0.0))
+
+
+def _in_range(r: Reading) -> bool:
+    if r.sensor == "gnss":
+        names = set(r.values)
+        if names != {"x", "y", "heading"}:
+            return False
+        pos_ok = abs(r.values["x"]) <= POSITION_LIMIT and abs(r.values["y"]) <= POSITION_LIMIT
+        std_ok = all(0 < r.std.get(k, 0.01) <= MAX_STD["gnss"] for k in ("x", "y")) and (
+            0 < r.std.get("heading", 0.01) <= MAX_STD["heading"]
+        )
+        return pos_ok and abs(r.values["heading"]) <= HEADING_LIMIT and std_ok
+    if set(r.values) != {r.sensor}:
+        return False
+    return abs(r.values[r.sensor]) < ANGLE_LIMIT and 0 < r.std.get(r.sensor, 0.01) <= 1.0

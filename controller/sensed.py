@@ -1,0 +1,92 @@
+"""Guidance from sensor readings: EKF estimate -> delay-compensated prediction -> NMPC.
+
+Each plant step k (time t = k·Ts) brings a `plant/measurement`; the command computed now takes
+effect at t + command_delay_s, so the NMPC starts from the estimate predicted to that instant
+(with the commands already sent) and tracks the reference from that step on. Until the first
+GNSS fix the command is a standstill; without a valid position for position_timeout_s the
+guidance latches its controlled stop. Each piece can be switched off: `compensate=False` hands
+the NMPC the estimate as it is (at its time stamp)."""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from contract.measurement import Reading
+from controller.delay import CommandHistory, Predictor, predict
+from controller.estimator import Ekf, EstimatorConfig
+from controller.guidance import Command, Guidance
+
+log = logging.getLogger("tractor_sil.sensed")
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    command_delay_s: float = 0.0  # from computing a command to its taking effect at the valves
+    compensate: bool = True  # predict to the instant the command takes effect
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.estimator, EstimatorConfig):
+            raise ValueError("sensing.estimator must be an EstimatorConfig")
+        d = self.command_delay_s
+        if isinstance(d, bool) or not isinstance(d, int | float) or not 0 <= d <= 2.0:
+            raise ValueError(f"sensing.command_delay_s must be in [0, 2] s, got {d!r}")
+        if not isinstance(self.compensate, bool):
+            raise ValueError("sensing.compensate must be true or false")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What the NMPC was handed: the state for time `t_state`, from readings up to `t_est`."""
+
+    t_est: float
+    t_state: float
+    x: np.ndarray  # the six plant states
+    std: np.ndarray  # 1-sigma of the estimate at t_est (six plant states)
+
+
+class SensedGuidance:
+    def __init__(self, guidance: Guidance, config: SensingConfig) -> None:
+        self.guidance, self.config = guidance, config
+        self.history = CommandHistory()
+        vehicle = guidance.config.vehicle
+        self.predictor = Predictor(vehicle, config.estimator.lags)
+        self.ekf = Ekf(config.estimator, vehicle, self.history, self.predictor)
+        self.last_estimate: Estimate | None = None
+        self.position_lost = False
+
+    def step(self, readings: tuple[Reading, ...], k: int, t: float) -> Command:
+        self.ekf.receive(readings, t)
+        delay_steps = round(self.config.command_delay_s / self.guidance.config.Ts)
+        t_effect = t + self.config.command_delay_s
+        cmd = self._decide(k, t, delay_steps)
+        self.history.record(t_effect, cmd.u)
+        return cmd
+
+    def _decide(self, k: int, t: float, delay_steps: int) -> Command:
+        ekf = self.ekf
+        if ekf.x is None:
+            return self.guidance.standstill(k, "waiting for a first GNSS fix")
+        assert ekf.last_position_t is not None
+        if t - ekf.last_position_t > self.config.estimator.position_timeout_s + 1e-9:
+            if not self.position_lost:
+                log.error("no valid position for %.2f s: controlled stop", t - ekf.last_position_t)
+            self.position_lost = True
+            self.guidance.stopping = True
+        if self.config.compensate:
+            t_state = t + self.config.command_delay_s
+            x = predict(self.predictor, self.history, ekf.x, ekf.t, t_state)
+            step = k + delay_steps
+        else:
+            t_state, x, step = ekf.t, ekf.x, k
+        self.last_estimate = Estimate(ekf.t, t_state, x[:6].copy(), ekf.std[:6])
+        if not np.all(np.isfinite(x)) or any(abs(a) >= math.pi / 2 for a in x[3:6]):
+            if not self.guidance.stopping:
+                log.error("estimate diverged (%s): controlled stop", x[:6])
+            self.guidance.stopping = True  # a diverged estimate is no state to steer by
+            return self.guidance.standstill(k, "estimate diverged: controlled stop")
+        return self.guidance.step(x[:6], step)

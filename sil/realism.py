@@ -1,0 +1,107 @@
+"""Named realism profiles: what a real tractor adds to the paper's ideal loop, on both sides.
+
+Plant side: sensors (sil.sensors), valves and a command delay (sil.actuators), FMU lags and a
+geometry that differs from the controller's, CAN frame loss. Controller side: the sensed guidance
+(controller.sensed: EKF, delay compensation, lag-aware prediction). `paper-field` has none of it,
+so the paper's numbers stay reproducible."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from controller.config import NmpcConfig
+from controller.delay import Lags
+from controller.estimator import EstimatorConfig
+from controller.sensed import SensingConfig
+from sil.actuators import ActuatorConfig
+from sil.sensors import SensorsConfig
+from sil.sensors.angle import AngleSensor
+from sil.sensors.gnss import GnssSensor, Outage
+
+
+@dataclass(frozen=True)
+class Realism:
+    sensors: SensorsConfig | None = None  # None: the controller gets the true state
+    actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
+    fmu_params: dict[str, float] = field(default_factory=dict)  # lags, true geometry
+    can_loss: float = 0.0  # probability that a CAN frame is lost (each direction)
+    sensing: SensingConfig | None = None  # the robust controller; None: today's controller
+
+    def __post_init__(self) -> None:
+        p = self.can_loss
+        if isinstance(p, bool) or not isinstance(p, int | float) or not 0 <= p < 0.5:
+            raise ValueError(f"realism.can_loss must be in [0, 0.5), got {p!r}")
+        if self.sensing is not None and self.sensors is None:
+            raise ValueError("the sensed controller needs sensors on the plant")
+
+    @property
+    def command_delay_s(self) -> float:
+        return self.actuators.delay_steps * NmpcConfig().Ts
+
+    def without_hitch_sensor(self) -> Realism:
+        assert self.sensors is not None
+        angles = tuple(a for a in self.sensors.angles if a.joint != "beta")
+        return replace(self, sensors=replace(self.sensors, angles=angles))
+
+    def with_controller(self, robust: bool) -> Realism:
+        """The same plant with today's controller (robust=False: it is handed the true state)."""
+        if robust:
+            return self
+        return replace(self, sensing=None, sensors=None)
+
+
+def realistic(nmpc: NmpcConfig | None = None) -> Realism:
+    """The issue's profile: 100 ms latency in total (the ECU applies commands one 100 ms cycle
+    late), tau_gamma = tau_phi = 0.2 s, tau_v = 0.3 s, valves at 80 % of the NMPC's omega bound,
+    RTK GNSS 1 cm at 1.5 m ahead of the joint on the front body, heading 0.1 deg, gamma/phi
+    0.1 deg, hitch 0.2 deg, 1 % CAN frame loss, plant d2 5 % longer than the controller's."""
+    nmpc = nmpc or NmpcConfig()
+    lags = Lags(tau_gamma=0.2, tau_phi=0.2, tau_v=0.3)
+    sensors = SensorsConfig(
+        gnss=GnssSensor(body="front", lever_arm=1.5, sigma_m=0.01, heading_sigma=math.radians(0.1)),
+        angles=(
+            AngleSensor("gamma", math.radians(0.1)),
+            AngleSensor("phi", math.radians(0.1)),
+            AngleSensor("beta", math.radians(0.2)),
+        ),
+    )
+    actuators = ActuatorConfig(rate_limit=0.8 * nmpc.omega_max, delay_steps=1)
+    estimator = EstimatorConfig(gnss_body="front", gnss_lever_arm=1.5, lags=lags)
+    return Realism(
+        sensors=sensors,
+        actuators=actuators,
+        fmu_params={
+            "tau_gamma": lags.tau_gamma,
+            "tau_phi": lags.tau_phi,
+            "tau_v": lags.tau_v,
+            "d2": nmpc.vehicle.d2 * 1.05,
+        },
+        can_loss=0.01,
+        sensing=SensingConfig(estimator, command_delay_s=actuators.delay_steps * nmpc.Ts),
+    )
+
+
+def gnss_degraded(
+    base: Realism, float_s: tuple[float, float], dropout_s: tuple[float, float]
+) -> Realism:
+    """The profile with a GNSS float stretch (20 cm) and a dropout (start, end in seconds)."""
+    assert base.sensors is not None and base.sensors.gnss is not None
+    gnss = replace(
+        base.sensors.gnss,
+        floats=(Outage(*float_s, sigma_m=0.2),),
+        dropouts=(Outage(*dropout_s),),
+    )
+    return replace(base, sensors=replace(base.sensors, gnss=gnss))
+
+
+PROFILES = {
+    "paper-field-realistic": lambda: realistic(),
+    "paper-field-realistic-no-hitch": lambda: realistic().without_hitch_sensor(),
+}
+
+
+def profile_for(scenario: str) -> Realism | None:
+    """The built-in realism of a named scenario (None for the ideal ones)."""
+    factory = PROFILES.get(scenario)
+    return factory() if factory else None
