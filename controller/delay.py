@@ -9,6 +9,7 @@ it took effect. The model is the paper's, with the plant's servo lags where conf
 from __future__ import annotations
 
 import bisect
+import itertools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -105,7 +106,7 @@ class CommandHistory:
             return []
         cuts = [t for t in self._t if t0 + 1e-9 < t < t1 - 1e-9]
         edges = [t0, *cuts, t1]
-        return [(b - a, self.at(a)) for a, b in zip(edges, edges[1:], strict=False)]
+        return [(b - a, self.at(a)) for a, b in itertools.pairwise(edges)]
 
 
 def predict(

@@ -188,7 +188,7 @@ class Ekf:
         last = self._last_t.get(r.sensor)
         if last is not None and r.t == last:
             return "duplicate"
-        if last is not None and r.t < last or (self.x is not None and r.t < self.t - 1e-9):
+        if (last is not None and r.t < last) or (self.x is not None and r.t < self.t - 1e-9):
             return "out_of_order"
         if now - r.t > self.config.max_age_s + 1e-9:
             return "stale"

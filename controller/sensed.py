@@ -28,6 +28,10 @@ class SensingConfig:
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     command_delay_s: float = 0.0  # from computing a command to its taking effect at the valves
     compensate: bool = True  # predict to the instant the command takes effect
+    # The time-indexed reference starts this long after the first command: a vehicle at rest
+    # cannot follow a reference that is already moving at full speed while its commands are
+    # still in the CAN queue and its speed lags (the command delay plus tau_v, typically).
+    clock_delay_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.estimator, EstimatorConfig):
@@ -35,6 +39,9 @@ class SensingConfig:
         d = self.command_delay_s
         if isinstance(d, bool) or not isinstance(d, int | float) or not 0 <= d <= 2.0:
             raise ValueError(f"sensing.command_delay_s must be in [0, 2] s, got {d!r}")
+        c = self.clock_delay_s
+        if isinstance(c, bool) or not isinstance(c, int | float) or not 0 <= c <= 10.0:
+            raise ValueError(f"sensing.clock_delay_s must be in [0, 10] s, got {c!r}")
         if not isinstance(self.compensate, bool):
             raise ValueError("sensing.compensate must be true or false")
 
@@ -83,6 +90,7 @@ class SensedGuidance:
             step = k + delay_steps
         else:
             t_state, x, step = ekf.t, ekf.x, k
+        step = max(0, step - round(self.config.clock_delay_s / self.guidance.config.Ts))
         self.last_estimate = Estimate(ekf.t, t_state, x[:6].copy(), ekf.std[:6])
         if not np.all(np.isfinite(x)) or any(abs(a) >= math.pi / 2 for a in x[3:6]):
             if not self.guidance.stopping:

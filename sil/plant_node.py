@@ -32,9 +32,9 @@ from contract import (
 )
 from contract.mailbox import Mailbox
 from contract.zenoh_session import open_session
+from controller.model import VehicleParams
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
-from controller.model import VehicleParams
 from gateway.ecu_rules import EcuOutput, EcuRulesConfig
 from sil.actuators import ActuatorConfig, Actuators
 from sil.fmu_plant import FmuPlant

@@ -36,8 +36,9 @@ class Realism:
             raise ValueError("the sensed controller needs sensors on the plant")
 
     @property
-    def command_delay_s(self) -> float:
-        return self.actuators.delay_steps * NmpcConfig().Ts
+    def clock_delay_s(self) -> float:
+        """When the controller's reference clock starts (the metrics use the same clock)."""
+        return self.sensing.clock_delay_s if self.sensing is not None else 0.0
 
     def without_hitch_sensor(self) -> Realism:
         assert self.sensors is not None
@@ -78,7 +79,11 @@ def realistic(nmpc: NmpcConfig | None = None) -> Realism:
             "d2": nmpc.vehicle.d2 * 1.05,
         },
         can_loss=0.01,
-        sensing=SensingConfig(estimator, command_delay_s=actuators.delay_steps * nmpc.Ts),
+        sensing=SensingConfig(
+            estimator,
+            command_delay_s=actuators.delay_steps * nmpc.Ts,
+            clock_delay_s=actuators.delay_steps * nmpc.Ts + lags.tau_v,
+        ),
     )
 
 
