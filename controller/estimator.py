@@ -208,44 +208,50 @@ class Ekf:
 
     # -- EKF --------------------------------------------------------------------------------
     def predict_to(self, t: float) -> None:
-        assert self.x is not None
-        for dt, u in self.history.segments(self.t, t):
-            self.x, A = self.predictor.step_with_jacobian(self.x, u, dt)
-            self.P = A @ self.P @ A.T + np.diag(self._q * dt)
+        self.x, self.P = self._predicted(t)
         self.t = max(self.t, t)
 
+    def _predicted(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        assert self.x is not None
+        x, P = self.x, self.P
+        for dt, u in self.history.segments(self.t, t):
+            x, A = self.predictor.step_with_jacobian(x, u, dt)
+            P = A @ P @ A.T + np.diag(self._q * dt)
+        return x, P
+
     def _fuse(self, r: Reading) -> None:
+        """Predict to the reading, gate it, update; a rejected reading leaves everything as it was."""
         if self.x is None:
             return
-        self.predict_to(r.t)
-        z, h, H, std, wrap = self._model(r)
+        x, P = self._predicted(r.t)
+        z, h, H, std, wrap = self._model(r, x)
         nu = z - h
         if wrap is not None:
             nu[wrap] = (nu[wrap] + math.pi) % (2 * math.pi) - math.pi
-        S = H @ self.P @ H.T + np.diag(std**2)
+        S = H @ P @ H.T + np.diag(std**2)
         try:
-            S_inv_nu = np.linalg.solve(S, nu)
+            S_inv = np.linalg.inv(S)
         except np.linalg.LinAlgError:
             self._reject(r, "outlier")
             return
-        if self.config.gating and float(nu @ S_inv_nu) > CHI2_999[len(nu)]:
+        if self.config.gating and float(nu @ S_inv @ nu) > CHI2_999[len(nu)]:
             self._reject(r, "outlier")
             return
-        K = self.P @ H.T @ np.linalg.inv(S)
-        self.x = self.x + K @ nu
+        K = P @ H.T @ S_inv
         I_KH = np.eye(NXA) - K @ H
-        self.P = I_KH @ self.P @ I_KH.T + K @ np.diag(std**2) @ K.T  # Joseph form: stays PSD
+        self.x = x + K @ nu
+        self.P = I_KH @ P @ I_KH.T + K @ np.diag(std**2) @ K.T  # Joseph form: stays PSD
+        self.t = max(self.t, r.t)
         self.accepted += 1
         if r.sensor == "gnss":
             self.last_position_t = r.t
 
     def _model(
-        self, r: Reading
+        self, r: Reading, x: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int | None]:
         """Measured z, predicted h(x), Jacobian H, sigma, index of a wrapped angle (or None)."""
-        assert self.x is not None
         if r.sensor == "gnss":
-            hx, Hx = self._antenna(self.x)
+            hx, Hx = self._antenna(x)
             z = np.array([r.values["x"], r.values["y"], r.values["heading"]])
             std = np.array([r.std.get(k, 0.01) for k in ("x", "y", "heading")])
             return z, np.asarray(hx).ravel(), np.asarray(Hx), np.maximum(std, 1e-6), 2
@@ -253,7 +259,7 @@ class Ekf:
         H = np.zeros((1, NXA))
         H[0, i] = 1.0
         std = np.array([max(r.std.get(r.sensor, math.radians(0.1)), 1e-6)])
-        return np.array([r.values[r.sensor]]), self.x[i : i + 1].copy(), H, std, None
+        return np.array([r.values[r.sensor]]), x[i : i + 1].copy(), H, std, None
 
     @property
     def std(self) -> np.ndarray:

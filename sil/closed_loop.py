@@ -117,7 +117,7 @@ def write_outputs(
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     (out / "run.json").write_text(json.dumps(run_info, indent=2) + "\n")
     a = log.arrays()
-    k = np.minimum(np.rint(a["time"] / reference.Ts).astype(int), len(reference) - 1)
+    k = np.clip(np.rint(a["time"] / reference.Ts).astype(int), 0, len(reference) - 1)
     np.savez_compressed(
         out / "trajectory.npz",
         **a,

@@ -163,12 +163,15 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     if loop.exit_reason == "completed" and (error := _output_error(context)):
         loop.exit_reason = f"output_error: {error}"  # failed while the files were closed
-    metrics = _metrics(loop, reference, recorder.commands, plant, gateway_counts, can_log.frames)
+    clock = realism.clock_delay_s  # the reference clock the controller tracked (0: step 0)
+    metrics = _metrics(
+        loop, reference, recorder.commands, plant, gateway_counts, can_log.frames, clock
+    )
     if realism.sensing is not None:
         truth = np.array([r.x_true for r in loop.records])
         metrics["estimation"] = estimation_metrics(estimates.snapshot(), truth, nmpc.Ts)
     try:
-        _write(out, loop, reference, recorder.commands, metrics, config)
+        _write(out, loop, reference, recorder.commands, metrics, config, clock)
     except OSError as exc:
         raise RunError(
             f"the run ended ({loop.exit_reason}) but its results could not be written to {out}: "
@@ -351,7 +354,7 @@ class _Applied:
     iterations: int = 0
 
 
-def _as_log(loop: LoopLog, commands: dict[int, Command]) -> ClosedLoopLog:
+def _as_log(loop: LoopLog, commands: dict[int, Command], clock_s: float = 0.0) -> ClosedLoopLog:
     log_ = ClosedLoopLog()
     for r in loop.records:
         cmd = commands.get(r.seq)
@@ -361,7 +364,7 @@ def _as_log(loop: LoopLog, commands: dict[int, Command]) -> ClosedLoopLog:
             f"ecu={r.applied.state}/{r.applied.exit_code} solver={cmd.solver_status if cmd else '-'}",
             cmd.solve_ms if cmd else math.nan,
         )
-        log_.record(r.t, r.x_true, r.outputs, applied)  # type: ignore[arg-type]
+        log_.record(r.t - clock_s, r.x_true, r.outputs, applied)  # type: ignore[arg-type]
     return log_
 
 
@@ -372,10 +375,11 @@ def _metrics(
     plant: PlantNode,
     gateway_counts: dict[str, int],
     frames_on_bus: int,
+    clock_s: float = 0.0,
 ) -> dict:
     if not loop.records:
         raise RunError(f"the run produced no step ({loop.exit_reason})")
-    time_ = np.array([r.t for r in loop.records])
+    time_ = np.array([r.t for r in loop.records]) - clock_s
     trailer = np.array([r.x_true[:2] for r in loop.records])
     solve_ms = np.array([commands[r.seq].solve_ms for r in loop.records if r.seq in commands])
     failures = sum(1 for c in commands.values() if c.mode != "track")
@@ -411,6 +415,8 @@ def _write(
     commands: dict[int, Command],
     metrics: dict,
     config: RunConfig,
+    clock_s: float = 0.0,
 ) -> None:
     info = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(config).items()}
-    write_outputs(out, _as_log(loop, commands), reference, metrics, {"run": info})
+    info["reference_clock_delay_s"] = clock_s
+    write_outputs(out, _as_log(loop, commands, clock_s), reference, metrics, {"run": info})
