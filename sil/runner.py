@@ -418,5 +418,17 @@ def _write(
     clock_s: float = 0.0,
 ) -> None:
     info = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(config).items()}
+    info["realism"] = _json_safe(asdict(config.effective_realism()))
     info["reference_clock_delay_s"] = clock_s
     write_outputs(out, _as_log(loop, commands, clock_s), reference, metrics, {"run": info})
+
+
+def _json_safe(value: object) -> object:
+    """Infinity (an unlimited valve rate) as null: run.json stays strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value

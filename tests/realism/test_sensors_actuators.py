@@ -56,7 +56,7 @@ def test_rate_latency_and_gnss_quality_schedule() -> None:
     assert [q for *_, q in gnss_t] == ["fixed", "fixed", "fixed", "float", "float", "none"]
     gamma = [k for k, rs in delivered.items() for r in rs if r.sensor == "gamma"]
     assert gamma == list(range(14))  # 10 Hz, no latency
-    none = [r for rs in delivered.values() for r in rs if r.quality == "none"][0]
+    none = next(r for rs in delivered.values() for r in rs if r.quality == "none")
     assert all(math.isnan(v) for v in none.values.values())
 
 

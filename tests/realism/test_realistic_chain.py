@@ -1,0 +1,65 @@
+"""paper-field-realistic through the whole chain: FMU + valves + sensors -> Zenoh plant/measurement
+-> EKF + delay compensation + NMPC -> Zenoh -> gateway -> CAN with 1 % frame loss -> ECU."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from sil.cli import main
+from sil.runner import RunConfig, run_sil
+
+SHORT_STEPS = 250  # the first row (21 s) and into the first turn
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
+    out = tmp_path_factory.mktemp("realistic") / "run"
+    config = RunConfig(out=out, scenario="paper-field-realistic", steps=SHORT_STEPS, progress=False)
+    return run_sil(config).metrics, out
+
+
+def test_the_robust_controller_keeps_the_row_band_on_a_realistic_tractor(
+    short_run: tuple[dict, Path],
+) -> None:
+    metrics, out = short_run
+    assert metrics["exit"]["reason"] == "completed" and metrics["exit"]["ecu_state"] == "engaged"
+    assert metrics["tracking"]["world"]["ey_straight_mid_max"] < 0.01
+    run = json.loads((out / "run.json").read_text())["run"]
+    assert run["reference_clock_delay_s"] == pytest.approx(0.4)
+    assert run["realism"]["fmu_params"]["d2"] == pytest.approx(1.365)
+
+
+def test_estimation_errors_and_rejections_are_in_metrics(short_run: tuple[dict, Path]) -> None:
+    estimation = short_run[0]["estimation"]
+    assert estimation["samples"] >= SHORT_STEPS - 2
+    assert set(estimation["rms"]) == {"x_t", "y_t", "theta_r", "gamma", "beta", "phi"}
+    assert estimation["rms"]["y_t"] < 0.05 and estimation["max"]["beta"] < 0.02
+    assert estimation["fused"] >= 4 * (SHORT_STEPS - 2)  # GNSS, gamma, phi, hitch each step
+    assert isinstance(estimation["rejected"], dict)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "--robust", "on"],  # needs a realistic scenario
+        ["run", "--scenario", "paper-field-realistic", "--latency-steps", "1"],
+        ["run", "--scenario", "paper-field-realistic", "--layout", "processes"],
+    ],
+)
+def test_refused_combinations_exit_2_and_write_nothing(argv: list[str], tmp_path: Path) -> None:
+    assert main([*argv, "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["paper-field-realistic", "paper-field-realistic-no-hitch"])
+def test_full_field_realistic_within_the_paper_bands(scenario: str, tmp_path: Path) -> None:
+    metrics = run_sil(RunConfig(out=tmp_path / "r", scenario=scenario, progress=False)).metrics
+    world = metrics["tracking"]["world"]
+    assert metrics["exit"]["reason"] == "completed"
+    assert world["ey_straight_mid_max"] < 0.01
+    assert world["ey_turn_max"] < 0.12
+    assert world["ex_max_settled"] < 0.16
