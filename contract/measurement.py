@@ -60,9 +60,7 @@ class Reading:
         return {
             "sensor": self.sensor,
             "t": self.t,
-            "values": {
-                k: (float(v) if math.isfinite(v) else None) for k, v in self.values.items()
-            },
+            "values": {k: (float(v) if math.isfinite(v) else None) for k, v in self.values.items()},
             "std": {k: float(v) for k, v in self.std.items()},
             "quality": self.quality,
         }
