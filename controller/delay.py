@@ -57,6 +57,7 @@ class Predictor:
             xn = xn + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         self._step = ca.Function("F", [x, u, dt], [xn])
         self._step_jac = ca.Function("FA", [x, u, dt], [xn, ca.jacobian(xn, x)])
+        self.symbolic = (x, u, dt, xn)  # for callers that fuse an output map into one call
         self.lags = lags
 
     def step(self, x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:

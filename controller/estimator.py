@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from contract.measurement import Reading
-from controller.delay import NXA, CommandHistory, Lags, Predictor
+from controller.delay import MAX_SUBSTEP_S, NXA, CommandHistory, Lags, Predictor
 from controller.model import ACTUATED_STATE_NAMES, VehicleParams
 
 log = logging.getLogger("tractor_sil.estimator")
@@ -65,7 +65,7 @@ class EstimatorConfig:
     gating: bool = True
     max_age_s: float = 0.5  # an older reading is stale
     fusion_delay_s: float = 0.0  # hold readings this long, then fuse them in time order
-    position_timeout_s: float = 1.0  # without a valid position this long: controlled stop
+    position_timeout_s: float = 3.0  # without a valid position this long: controlled stop
 
     def __post_init__(self) -> None:
         if self.gnss_body not in BODIES:
@@ -119,6 +119,10 @@ class Ekf:
         self.config, self.vehicle, self.history = config, vehicle, history
         self.predictor = predictor or Predictor(vehicle, config.lags)
         self._antenna = _antenna(vehicle, config.gnss_body, config.gnss_lever_arm)
+        x, u, dt, xn = self.predictor.symbolic
+        h, H = self._antenna(xn)
+        # one call per step: the prediction, its Jacobian and the antenna map at the prediction
+        self._predict_h = ca.Function("predict_h", [x, u, dt], [xn, ca.jacobian(xn, x), h, H])
         self._q = np.asarray(config.process_std) ** 2
         self.x: np.ndarray | None = None  # None until initialised
         self.P = np.diag(np.asarray(config.initial_std) ** 2)
@@ -156,7 +160,8 @@ class Ekf:
 
     # -- readings ---------------------------------------------------------------------------
     def receive(self, readings: tuple[Reading, ...], now: float) -> None:
-        """Check each reading on arrival; fuse the held ones that are due, in time order."""
+        """Check each reading on arrival; fuse the held ones that are due, in time order (readings
+        with the same time stamp in one update)."""
         for r in readings:
             reason = self._check(r, now)
             if reason is not None:
@@ -170,8 +175,8 @@ class Ekf:
             batch.append(heapq.heappop(self._pending)[2])
         if self.x is None:
             self._try_initialise(batch)
-        for r in batch:
-            self._fuse(r)
+        for group in _same_time(batch):
+            self._fuse(group)
 
     def _check(self, r: Reading, now: float) -> str | None:
         if r.sensor not in ("gnss", "gamma", "phi", "beta"):
@@ -208,58 +213,73 @@ class Ekf:
 
     # -- EKF --------------------------------------------------------------------------------
     def predict_to(self, t: float) -> None:
-        self.x, self.P = self._predicted(t)
+        self.x, self.P, _ = self._predicted(t)
         self.t = max(self.t, t)
 
-    def _predicted(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def _predicted(self, t: float) -> tuple[np.ndarray, np.ndarray, tuple | None]:
+        """x, P at t, and the antenna's (h, H) there when they came with the prediction."""
         assert self.x is not None
         x, P = self.x, self.P
-        for dt, u in self.history.segments(self.t, t):
-            x, A = self.predictor.step_with_jacobian(x, u, dt)
+        segments = self.history.segments(self.t, t)
+        antenna = None
+        for i, (dt, u) in enumerate(segments):
+            if i == len(segments) - 1 and dt <= 4 * MAX_SUBSTEP_S + 1e-9:
+                xn, A, h, H = self._predict_h(x, u, dt)
+                x, A = np.asarray(xn).ravel(), np.asarray(A)
+                antenna = (np.asarray(h).ravel(), np.asarray(H))
+            else:
+                x, A = self.predictor.step_with_jacobian(x, u, dt)
             P = A @ P @ A.T + np.diag(self._q * dt)
-        return x, P
+        return x, P, antenna
 
-    def _fuse(self, r: Reading) -> None:
-        """Predict to the reading, gate it, update; a rejected reading leaves everything as it was."""
+    def _fuse(self, group: list[Reading]) -> None:
+        """Predict to the readings' time, gate each one alone, update with the accepted ones at
+        once; rejected readings leave everything as it was."""
         if self.x is None:
             return
-        x, P = self._predicted(r.t)
-        z, h, H, std, wrap = self._model(r, x)
-        nu = z - h
-        if wrap is not None:
-            nu[wrap] = (nu[wrap] + math.pi) % (2 * math.pi) - math.pi
-        S = H @ P @ H.T + np.diag(std**2)
-        try:
-            S_inv = np.linalg.inv(S)
-        except np.linalg.LinAlgError:
-            self._reject(r, "outlier")
+        x, P, antenna = self._predicted(group[0].t)
+        if antenna is None and any(r.sensor == "gnss" for r in group):
+            h, H = self._antenna(x)
+            antenna = (np.asarray(h).ravel(), np.asarray(H))
+        parts = []
+        for r in group:
+            z, h, H, std = self._model(r, x, antenna)
+            nu = z - h
+            if r.sensor == "gnss":
+                nu[2] = (nu[2] + math.pi) % (2 * math.pi) - math.pi  # headings arrive wrapped
+            S = H @ P @ H.T + np.diag(std**2)
+            if self.config.gating and float(nu @ np.linalg.solve(S, nu)) > CHI2_999[len(nu)]:
+                self._reject(r, "outlier")
+                continue
+            parts.append((r, nu, H, std))
+        if not parts:
             return
-        if self.config.gating and float(nu @ S_inv @ nu) > CHI2_999[len(nu)]:
-            self._reject(r, "outlier")
-            return
-        K = P @ H.T @ S_inv
+        nu = np.concatenate([p[1] for p in parts])
+        H = np.vstack([p[2] for p in parts])
+        R = np.diag(np.concatenate([p[3] for p in parts]) ** 2)
+        K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
         I_KH = np.eye(NXA) - K @ H
         self.x = x + K @ nu
-        self.P = I_KH @ P @ I_KH.T + K @ np.diag(std**2) @ K.T  # Joseph form: stays PSD
-        self.t = max(self.t, r.t)
-        self.accepted += 1
-        if r.sensor == "gnss":
-            self.last_position_t = r.t
+        self.P = I_KH @ P @ I_KH.T + K @ R @ K.T  # Joseph form: stays PSD
+        self.t = max(self.t, group[0].t)
+        self.accepted += len(parts)
+        if any(p[0].sensor == "gnss" for p in parts):
+            self.last_position_t = group[0].t
 
     def _model(
-        self, r: Reading, x: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int | None]:
-        """Measured z, predicted h(x), Jacobian H, sigma, index of a wrapped angle (or None)."""
+        self, r: Reading, x: np.ndarray, antenna: tuple | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Measured z, predicted h(x), Jacobian H and sigma of one reading."""
         if r.sensor == "gnss":
-            hx, Hx = self._antenna(x)
+            assert antenna is not None
             z = np.array([r.values["x"], r.values["y"], r.values["heading"]])
             std = np.array([r.std.get(k, 0.01) for k in ("x", "y", "heading")])
-            return z, np.asarray(hx).ravel(), np.asarray(Hx), np.maximum(std, 1e-6), 2
+            return z, antenna[0], antenna[1], np.maximum(std, 1e-6)
         i = ACTUATED_STATE_NAMES.index(r.sensor)
         H = np.zeros((1, NXA))
         H[0, i] = 1.0
         std = np.array([max(r.std.get(r.sensor, math.radians(0.1)), 1e-6)])
-        return np.array([r.values[r.sensor]]), x[i : i + 1].copy(), H, std, None
+        return np.array([r.values[r.sensor]]), x[i : i + 1].copy(), H, std
 
     @property
     def std(self) -> np.ndarray:
@@ -279,3 +299,14 @@ def _in_range(r: Reading) -> bool:
     if set(r.values) != {r.sensor}:
         return False
     return abs(r.values[r.sensor]) < ANGLE_LIMIT and 0 < r.std.get(r.sensor, 0.01) <= 1.0
+
+
+def _same_time(batch: list[Reading]) -> list[list[Reading]]:
+    """Time-ordered readings grouped by identical time stamps."""
+    groups: list[list[Reading]] = []
+    for r in batch:
+        if groups and groups[-1][0].t == r.t:
+            groups[-1].append(r)
+        else:
+            groups.append([r])
+    return groups
