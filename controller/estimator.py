@@ -122,7 +122,8 @@ class Ekf:
         x, u, dt, xn = self.predictor.symbolic
         h, H = self._antenna(xn)
         # one call per step: the prediction, its Jacobian and the antenna map at the prediction
-        self._predict_h = ca.Function("predict_h", [x, u, dt], [xn, ca.jacobian(xn, x), h, H])
+        flat = ca.vertcat(xn, ca.vec(ca.jacobian(xn, x)), h, ca.vec(H))  # one output, one copy
+        self._predict_h = ca.Function("predict_h", [x, u, dt], [flat])
         self._q = np.asarray(config.process_std) ** 2
         self.x: np.ndarray | None = None  # None until initialised
         self.P = np.diag(np.asarray(config.initial_std) ** 2)
@@ -224,9 +225,7 @@ class Ekf:
         antenna = None
         for i, (dt, u) in enumerate(segments):
             if i == len(segments) - 1 and dt <= 4 * MAX_SUBSTEP_S + 1e-9:
-                xn, A, h, H = self._predict_h(x, u, dt)
-                x, A = np.asarray(xn).ravel(), np.asarray(A)
-                antenna = (np.asarray(h).ravel(), np.asarray(H))
+                x, A, antenna = _unpack(np.asarray(self._predict_h(x, u, dt)).ravel())
             else:
                 x, A = self.predictor.step_with_jacobian(x, u, dt)
             P = A @ P @ A.T + np.diag(self._q * dt)
@@ -247,8 +246,7 @@ class Ekf:
             nu = z - h
             if r.sensor == "gnss":
                 nu[2] = (nu[2] + math.pi) % (2 * math.pi) - math.pi  # headings arrive wrapped
-            S = H @ P @ H.T + np.diag(std**2)
-            if self.config.gating and float(nu @ np.linalg.solve(S, nu)) > CHI2_999[len(nu)]:
+            if self.config.gating and _distance2(nu, H, P, std) > CHI2_999[len(nu)]:
                 self._reject(r, "outlier")
                 continue
             parts.append((r, nu, H, std))
@@ -257,10 +255,11 @@ class Ekf:
         nu = np.concatenate([p[1] for p in parts])
         H = np.vstack([p[2] for p in parts])
         R = np.diag(np.concatenate([p[3] for p in parts]) ** 2)
-        K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
-        I_KH = np.eye(NXA) - K @ H
+        PHt = P @ H.T
+        K = np.linalg.solve(H @ PHt + R, PHt.T).T
         self.x = x + K @ nu
-        self.P = I_KH @ P @ I_KH.T + K @ R @ K.T  # Joseph form: stays PSD
+        P = P - K @ PHt.T
+        self.P = 0.5 * (P + P.T)  # symmetric; positive definite while R > 0
         self.t = max(self.t, group[0].t)
         self.accepted += len(parts)
         if any(p[0].sensor == "gnss" for p in parts):
@@ -310,3 +309,22 @@ def _same_time(batch: list[Reading]) -> list[list[Reading]]:
         else:
             groups.append([r])
     return groups
+
+
+def _unpack(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """x_next, its Jacobian A, and the antenna's (h, H) from predict_h's single output."""
+    n = NXA
+    x = flat[:n]
+    A = flat[n : n + n * n].reshape(n, n, order="F")  # CasADi is column-major
+    h = flat[n + n * n : n + n * n + 3]
+    H = flat[n + n * n + 3 :].reshape(3, n, order="F")
+    return x, A, (h, H)
+
+
+def _distance2(nu: np.ndarray, H: np.ndarray, P: np.ndarray, std: np.ndarray) -> float:
+    """Squared Mahalanobis distance of an innovation (scalar shortcut for one-row readings)."""
+    if len(nu) == 1:
+        i = int(np.argmax(H[0]))
+        return float(nu[0] ** 2 / (P[i, i] + std[0] ** 2))
+    S = H @ P @ H.T + np.diag(std**2)
+    return float(nu @ np.linalg.solve(S, nu))
