@@ -69,6 +69,11 @@ class Reading:
     def from_payload(cls, obj: Any, name: str) -> Reading:
         if not isinstance(obj, Mapping):
             raise f.ContractError(f"field {name!r} must be an object")
+        unknown = set(obj) - {"sensor", "t", "values", "std", "quality"}
+        if unknown:
+            raise f.ContractError(
+                f"field {name!r} has unknown keys {sorted(map(str, unknown))[:5]}"
+            )
         return cls(
             sensor=f.text(f.require(obj, "sensor"), f"{name}.sensor", choices=SENSOR_KINDS),
             t=f.finite(f.require(obj, "t"), f"{name}.t", low=0.0, high=MAX_TIME),
@@ -83,6 +88,7 @@ class Measurement:
     """The readings delivered at plant step `seq` (sim time t), and the input the plant applied."""
 
     TYPE: ClassVar[str] = "plant_measurement"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(("layout", "seq", "t", "readings", "u_applied"))
     seq: int
     t: float
     readings: tuple[Reading, ...]
@@ -131,6 +137,9 @@ class StateEstimate:
     readings it fused and rejected (by reason)."""
 
     TYPE: ClassVar[str] = "state_estimate"
+    FIELDS: ClassVar[frozenset[str]] = frozenset(
+        ("seq", "t", "t_est", "t_state", "state", "std", "accepted", "rejected")
+    )
     seq: int
     t: float
     t_est: float

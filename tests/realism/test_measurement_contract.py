@@ -41,6 +41,8 @@ def test_round_trip_keeps_each_reading_time_stamp_and_turns_invalid_values_into_
         lambda m: m["readings"][0]["std"].update(x=-0.1),
         lambda m: m.update(readings=[m["readings"][0]] * 65),
         lambda m: m["readings"][0]["values"].update(x="1.0"),
+        lambda m: m["readings"][0].update(extra=1),
+        lambda m: m.update(extra=1),
     ],
 )
 def test_malformed_measurements_are_refused_with_a_reason(mutate) -> None:  # type: ignore[no-untyped-def]
