@@ -16,6 +16,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "sil.commands.faults",
     "sil.commands.plant",
     "sil.commands.compare",
+    "sil.commands.realism",
 )
 
 
