@@ -6,7 +6,8 @@ queue; one core thread owns GatewayCore and the bus writes, so the logic is sing
 the cyclic sender: when it dies the bus goes silent (no kernel-side periodic send).
 
 Clocks: `realtime` uses the wall clock (seconds since start); `lockstep` uses sim time, the
-largest `t` seen on plant/state and nmpc/cmd, so timeouts run in sim time."""
+largest `t` seen on plant/state and on accepted nmpc/cmd (a future-dated command is refused and
+never moves the clock), so timeouts run in sim time."""
 
 from __future__ import annotations
 
@@ -82,6 +83,7 @@ class Gateway:
         self._declared: list[Any] = []
         self._t0 = time.monotonic()
         self._sim_now = 0.0
+        self.handler_errors = 0  # events whose handling raised (logged with traceback)
         self._pending: _Event | None = None
         self._acked_seq: int | None = None
 
@@ -95,7 +97,7 @@ class Gateway:
 
     def start(self) -> None:
         if self._bus is None:
-            self._bus = open_bus(self.config.bus, [self.core.codec.state.frame_id])
+            self._bus = open_bus(self.config.bus, self.core.codec.ecu_ids)
         zenoh_config = config_from(self.config.zenoh_config, allow_remote=self.config.allow_remote)
         self._session = zenoh.open(zenoh_config)
         keys = self.config.keys
@@ -197,10 +199,14 @@ class Gateway:
             if event is not None and event.kind == "stop":
                 self._send(self.core.shutdown(self._now()))
                 return
-            if self._realtime and self._wall() >= next_cycle:
-                next_cycle = self._on_cycle(next_cycle, cycle)
-            if event is not None:
-                self._handle(event)
+            try:
+                if self._realtime and self._wall() >= next_cycle:
+                    next_cycle = self._on_cycle(next_cycle, cycle)
+                if event is not None:
+                    self._handle(event)
+            except Exception:  # a bug for one event must not stop the CAN side (issue 13)
+                self.handler_errors += 1
+                log.exception("gateway: handling %s failed; going on", event and event.kind)
 
     def _on_cycle(self, scheduled: float, cycle: float) -> float:
         now = self._wall()
@@ -240,7 +246,8 @@ class Gateway:
     def _command(self, command: Command) -> None:
         lockstep = not self._realtime
         emission = self.core.on_command(self._now(), command, lockstep=lockstep)
-        if lockstep:
+        if lockstep and self.core.watch.latest is command:
+            # Only an accepted command (at most the timeout ahead) may move the sim clock.
             self._sim_now = max(self._sim_now, command.t)
         self._send(emission)
 
