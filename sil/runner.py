@@ -247,7 +247,7 @@ def _plant(
 ) -> Iterator[PlantNode]:
     x0 = start_state(nmpc, reference)
     # A lost CAN frame makes the lockstep ECU wait out the deadline: keep that wait short.
-    deadline_s = min(config.deadline_s, 0.5) if realism.can_loss > 0 else config.deadline_s
+    deadline_s = min(config.deadline_s, 1.0) if realism.can_loss > 0 else config.deadline_s
     node_config = PlantNodeConfig(
         keys=keys,
         zenoh_config=config.plant_zenoh or mesh(ports, "plant", credentials),
