@@ -97,6 +97,17 @@ class CommandHistory:
         while len(self._t) > 2 and self._t[1] < t_effect - self.keep_s:
             del self._t[0], self._u[0]
 
+    def correct(self, t_from: float, u: np.ndarray) -> None:
+        """What was really in force from t_from on (the ECU's report): a command lost on the way
+        or held by the ECU must not be assumed applied."""
+        u = np.asarray(u, dtype=float).copy()
+        i = bisect.bisect_left(self._t, t_from - 1e-9)
+        if i < len(self._t) and abs(self._t[i] - t_from) < 1e-9:
+            self._u[i] = u
+        elif i == len(self._t) or self._t[i] > t_from:
+            self._t.insert(i, float(t_from))
+            self._u.insert(i, u)
+
     def at(self, t: float) -> np.ndarray:
         i = bisect.bisect_right(self._t, t + 1e-9) - 1
         return self._u[i] if i >= 0 else np.zeros(NU)

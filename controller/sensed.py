@@ -66,7 +66,19 @@ class SensedGuidance:
         self.last_estimate: Estimate | None = None
         self.position_lost = False
 
-    def step(self, readings: tuple[Reading, ...], k: int, t: float) -> Command:
+    def step(
+        self,
+        readings: tuple[Reading, ...],
+        k: int,
+        t: float,
+        u_applied: np.ndarray | None = None,
+    ) -> Command:
+        """u_applied: the input the ECU reports in force over the last step (None: trust that our
+        commands took effect as sent)."""
+        if u_applied is not None and k > 0:
+            u = np.asarray(u_applied, dtype=float)
+            if u.shape == (3,) and np.all(np.isfinite(u)):
+                self.history.correct(t - self.guidance.config.Ts, u)
         self.ekf.receive(readings, t)
         delay_steps = round(self.config.command_delay_s / self.guidance.config.Ts)
         t_effect = t + self.config.command_delay_s

@@ -266,12 +266,13 @@ class NmpcService:
         assert self.sensed is not None
         if not answer:  # fused, not answered: no command was sent for it
             with self._lock:
+                self.sensed.history.correct(m.t - self.guidance.config.Ts, np.array(m.u_applied))
                 self.sensed.ekf.receive(m.readings, m.t)
             self.stats.states += 1
             return
         try:
             with self._lock:
-                cmd = self.sensed.step(m.readings, m.seq, m.t)
+                cmd = self.sensed.step(m.readings, m.seq, m.t, np.array(m.u_applied))
                 stopping = self.guidance.stopping
                 config = self.guidance.config
                 estimate = self.sensed.last_estimate

@@ -46,15 +46,17 @@ def run_realistic(
     actuators = Actuators(realism.actuators)
     log = ClosedLoopLog()
     old: deque[np.ndarray] = deque(maxlen=state_delay_steps + 1)
+    applied = np.zeros(3)  # what the valves delivered over the last step (the ECU's report)
     with FmuPlant(None, params=realism.fmu_params, initial=initial) as plant:
         for k in range(total):
             x = plant.state()
             if sensed is not None and suite is not None:
-                cmd = sensed.step(suite.step(k, x), k, k * nmpc.Ts)
+                cmd = sensed.step(suite.step(k, x), k, k * nmpc.Ts, applied)
             else:
                 old.append(x)
                 cmd = guidance.step(old[0], k)
             log.record(k * nmpc.Ts - realism.clock_delay_s, x, plant.outputs(), cmd)
-            plant.set_inputs(*actuators.apply(*(float(v) for v in cmd.u)))
+            applied = np.array(actuators.apply(*(float(v) for v in cmd.u)))
+            plant.set_inputs(*applied)
             plant.do_step(nmpc.Ts)
     return log, sensed
