@@ -17,6 +17,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "sil.commands.plant",
     "sil.commands.compare",
     "sil.commands.realism",
+    "sil.commands.scenario",
 )
 
 

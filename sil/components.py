@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import can
+import numpy as np
 
 from contract import KeySpace, loopback
 from contract.zenoh_session import open_session
@@ -50,6 +51,7 @@ class ComponentSpec:
     wrap_gateway_bus: BusWrapper | None = None  # inline only: e.g. a fault-injecting bus
     sensing: SensingConfig | None = None  # inline only: the controller steers by measurements
     credentials: RunCredentials | None = None  # per-run Zenoh user/password of each component
+    reference: np.ndarray | None = None  # inline: the scenario's state references
 
 
 class Components:
@@ -77,7 +79,12 @@ class Components:
             return
         self._controller_session = open_session(mesh(s.ports, "controller", s.credentials))
         self._service = NmpcService(
-            self._controller_session, s.nmpc, keys=s.keys, scenario=s.scenario, sensing=s.sensing
+            self._controller_session,
+            s.nmpc,
+            keys=s.keys,
+            scenario=s.scenario,
+            reference=s.reference,
+            sensing=s.sensing,
         ).start()
 
     def stop_controller(self, *, kill: bool = False) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 from controller.config import NmpcConfig
 from controller.delay import Lags
@@ -18,6 +19,9 @@ from sil.actuators import ActuatorConfig
 from sil.sensors import SensorsConfig
 from sil.sensors.angle import AngleSensor
 from sil.sensors.gnss import GnssSensor, Outage
+
+if TYPE_CHECKING:
+    from scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -52,23 +56,44 @@ class Realism:
         return replace(self, sensing=None, sensors=None)
 
 
-def realistic(nmpc: NmpcConfig | None = None) -> Realism:
-    """The issue's profile: 100 ms latency in total (the ECU applies commands one 100 ms cycle
-    late), tau_gamma = tau_phi = 0.2 s, tau_v = 0.3 s, valves at 80 % of the NMPC's omega bound,
-    RTK GNSS 1 cm at 1.5 m ahead of the joint on the front body, heading 0.1 deg, gamma/phi
-    0.1 deg, hitch 0.2 deg, 1 % CAN frame loss, plant d2 5 % longer than the controller's."""
+ISSUE_LAGS = Lags(tau_gamma=0.2, tau_phi=0.2, tau_v=0.3)
+GNSS_LEVER_ARM_M = 1.5  # RTK antenna ahead of the joint, on the front body
+VALVE_RATE_FRACTION = 0.8  # valves reach 80 % of the NMPC's omega bound
+CAN_LOSS = 0.01
+
+
+def realistic(
+    nmpc: NmpcConfig | None = None,
+    *,
+    lags: Lags = ISSUE_LAGS,
+    delay_steps: int = 1,
+    gnss_sigma_m: float = 0.01,
+    angle_sigma: float = math.radians(0.1),
+    hitch_sigma: float | None = math.radians(0.2),
+    d2_plant: float | None = None,
+) -> Realism:
+    """The issue's profile by default: 100 ms latency in total (the ECU applies commands one
+    100 ms cycle late), tau_gamma = tau_phi = 0.2 s, tau_v = 0.3 s, valves at 80 % of the NMPC's
+    omega bound, RTK GNSS 1 cm at 1.5 m ahead of the joint on the front body, heading 0.1 deg,
+    gamma/phi 0.1 deg, hitch 0.2 deg (None: no hitch sensor), 1 % CAN frame loss, plant d2 5 %
+    longer than the controller's."""
     nmpc = nmpc or NmpcConfig()
-    lags = Lags(tau_gamma=0.2, tau_phi=0.2, tau_v=0.3)
+    angles = [AngleSensor("gamma", angle_sigma), AngleSensor("phi", angle_sigma)]
+    if hitch_sigma is not None:
+        angles.append(AngleSensor("beta", hitch_sigma))
     sensors = SensorsConfig(
-        gnss=GnssSensor(body="front", lever_arm=1.5, sigma_m=0.01, heading_sigma=math.radians(0.1)),
-        angles=(
-            AngleSensor("gamma", math.radians(0.1)),
-            AngleSensor("phi", math.radians(0.1)),
-            AngleSensor("beta", math.radians(0.2)),
+        gnss=GnssSensor(
+            body="front",
+            lever_arm=GNSS_LEVER_ARM_M,
+            sigma_m=gnss_sigma_m,
+            heading_sigma=angle_sigma,
         ),
+        angles=tuple(angles),
     )
-    actuators = ActuatorConfig(rate_limit=0.8 * nmpc.omega_max, delay_steps=1)
-    estimator = EstimatorConfig(gnss_body="front", gnss_lever_arm=1.5, lags=lags)
+    actuators = ActuatorConfig(
+        rate_limit=VALVE_RATE_FRACTION * nmpc.omega_max, delay_steps=delay_steps
+    )
+    estimator = EstimatorConfig(gnss_body="front", gnss_lever_arm=GNSS_LEVER_ARM_M, lags=lags)
     return Realism(
         sensors=sensors,
         actuators=actuators,
@@ -76,14 +101,37 @@ def realistic(nmpc: NmpcConfig | None = None) -> Realism:
             "tau_gamma": lags.tau_gamma,
             "tau_phi": lags.tau_phi,
             "tau_v": lags.tau_v,
-            "d2": nmpc.vehicle.d2 * 1.05,
+            "d2": nmpc.vehicle.d2 * 1.05 if d2_plant is None else d2_plant,
         },
-        can_loss=0.01,
+        can_loss=CAN_LOSS,
         sensing=SensingConfig(
             estimator,
             command_delay_s=actuators.delay_steps * nmpc.Ts,
             clock_delay_s=actuators.delay_steps * nmpc.Ts + lags.tau_v,
         ),
+    )
+
+
+def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
+    """A scenario's realism: none unless `[sensors] model = "realistic"`; then its sensor sigmas,
+    `[plant] latency_s` (the ECU applies each command that late, rounded to Ts) and the lags and
+    d2 of `[plant] parameters` (the FMU's defaults where absent: no lag, the controller's d2)."""
+    if not scenario.realistic:
+        return Realism()
+    sensors, plant = scenario.spec.sensors, scenario.spec.plant
+    params = scenario.plant_params()
+    lags = Lags(**{k: params.get(k, 0.0) for k in ("tau_gamma", "tau_phi", "tau_v")})
+    hitch = (
+        sensors.hitch_noise_deg if sensors.hitch_noise_deg is not None else sensors.noise_angle_deg
+    )
+    return realistic(
+        nmpc,
+        lags=lags,
+        delay_steps=round(plant.latency_s / nmpc.Ts),
+        gnss_sigma_m=sensors.noise_pos_m,
+        angle_sigma=math.radians(sensors.noise_angle_deg),
+        hitch_sigma=math.radians(hitch) if sensors.hitch_sensor else None,
+        d2_plant=params["d2"],
     )
 
 
@@ -98,15 +146,3 @@ def gnss_degraded(
         dropouts=(Outage(*dropout_s),),
     )
     return replace(base, sensors=replace(base.sensors, gnss=gnss))
-
-
-PROFILES = {
-    "paper-field-realistic": lambda: realistic(),
-    "paper-field-realistic-no-hitch": lambda: realistic().without_hitch_sensor(),
-}
-
-
-def profile_for(scenario: str) -> Realism | None:
-    """The built-in realism of a named scenario (None for the ideal ones)."""
-    factory = PROFILES.get(scenario)
-    return factory() if factory else None

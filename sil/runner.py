@@ -14,47 +14,56 @@ import logging
 import math
 import os
 import shutil
+import socket
 import time
 import uuid
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import can
 import numpy as np
 
 from can_tcp import CanHub
 from contract import Command, KeySpace
+from contract.zenoh_session import config_from
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
-from controller.reference import ReferencePath, scenario_reference
+from controller.reference import ReferencePath
 from gateway.bus import BusConfig
 from gateway.ecu_rules import EcuRulesConfig
+from scenario import ScenarioError
 from sil.closed_loop import STOP_TAIL_S, ClosedLoopLog, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.credentials import RunCredentials
 from sil.estimation_metrics import EstimateLog, estimation_metrics
 from sil.faults.bus import FaultyBus
+from sil.fmu_check import FmuCheckError, check_plant_fmu
+from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
 from sil.plant_node import PlantNode, PlantNodeConfig, StepRecord
 from sil.ports import free_loopback_ports
 from sil.progress import Progress
-from sil.realism import Realism, profile_for
+from sil.realism import Realism, realism_for
 from sil.recorders import CanRecorder, ZenohRecorder
+
+if TYPE_CHECKING:
+    from scenario import Scenario
 
 log = logging.getLogger("tractor_sil.run")
 Layout = Literal["inline", "processes", "external"]
 READY_TIMEOUT_S = 60.0
+CHILD_READY_TIMEOUT_S = 300.0  # a child process we started, still alive, still building
 
 
 @dataclass(frozen=True)
 class RunConfig:
     out: Path
-    scenario: str = "paper-field"
+    scenario: str = "paper-field"  # a built-in name or a scenario file
     controller: str = "trailer"
     solver: str = "fast"
     mode: Literal["lockstep", "realtime"] = "lockstep"
@@ -72,13 +81,10 @@ class RunConfig:
     progress: bool = True
     plant_zenoh: str | Path | None = None  # external layout: the plant's Zenoh config
     allow_remote: bool = False
-    realism: Realism | None = None  # default: the scenario's built-in profile (sil.realism)
-
-    def effective_realism(self) -> Realism:
-        """What the run adds to the ideal loop (nothing for paper-field)."""
-        if self.realism is not None:
-            return self.realism
-        return profile_for(self.scenario) or Realism()
+    fmu: Path | None = None  # the plant FMU (default: the scenario's, else the built one)
+    resolved: Scenario | None = field(default=None, compare=False, repr=False)  # loaded already
+    realism: Realism | None = None  # default: the scenario's ([sensors] model, sil.realism)
+    robust: bool = True  # False: a realistic plant with today's controller (handed the truth)
 
 
 @dataclass
@@ -117,26 +123,110 @@ class RunHooks:
 
 
 def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
+    """Everything is validated before the output folder is created: a refused run writes nothing."""
     hooks = hooks or RunHooks()
-    realism = config.effective_realism()
+    scenario = _scenario(config)
+    nmpc = scenario.nmpc_config(model=config.controller, solver=config.solver, N=config.horizon)
+    realism = _realism(config, scenario, nmpc)
     if realism.sensing is not None and config.layout != "inline":
         raise RunError("the sensed (robust) controller runs in the inline layout only, for now")
+    reference = scenario.reference(nmpc.Ts)
+    default_steps = len(reference) + round(STOP_TAIL_S / nmpc.Ts)
+    steps = config.steps if config.steps is not None else default_steps
+    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+        raise RunError(f"steps must be an integer >= 1, got {config.steps!r}")
+    PlantNodeConfig(  # the plant's own checks (noise, latency, deadline), before any file
+        deadline_s=config.deadline_s,
+        noise_std=config.noise_std,
+        latency_steps=config.latency_steps,
+    )
+    if config.plant_zenoh is not None:  # a leaky or unreadable Zenoh config, before any file
+        config_from(config.plant_zenoh, allow_remote=config.allow_remote)
+    _check_can_interface(config)
+    params = {**scenario.plant_params(), **realism.fmu_params, **config.fmu_params}
+    fmu = _plant_fmu(config, scenario, params)
+    created = _first_missing(config.out)
     out = prepare_output_dir(config.out)
-    nmpc = NmpcConfig(model=config.controller, solver=config.solver, N=config.horizon)
-    reference = scenario_reference(config.scenario, nmpc.Ts)
-    steps = config.steps or len(reference) + round(STOP_TAIL_S / nmpc.Ts)
-    if steps < 1:
-        raise RunError(f"steps must be >= 1, got {steps}")
-    check_free_space(out, steps)
+    started: list[bool] = []  # set once step 0 runs: from then on every output is kept
+    try:
+        check_free_space(out, steps)
+        scenario_file = scenario.write(out / "scenario.toml")
+        setup = (scenario, scenario_file, nmpc, reference, steps, params, fmu, realism)
+        return _run(config, hooks, setup, started)
+    except BaseException:
+        if created is not None and not started:
+            shutil.rmtree(created, ignore_errors=True)  # nothing ran: leave no half folder
+        raise
+
+
+def _realism(config: RunConfig, scenario: Scenario, nmpc: NmpcConfig) -> Realism:
+    """What the run adds to the ideal loop: the config's, else the scenario's (none: ideal)."""
+    try:
+        realism = config.realism or realism_for(scenario, nmpc)
+    except ValueError as exc:
+        raise RunError(f"scenario {scenario.label}: {exc}") from exc
+    return realism if config.robust else realism.with_controller(False)
+
+
+def _first_missing(path: Path) -> Path | None:
+    """The outermost folder of `path` that does not exist yet (what a clean-up may remove)."""
+    missing = None
+    for folder in (path, *path.parents):
+        if folder.exists():
+            break
+        missing = folder
+    return missing
+
+
+def _scenario(config: RunConfig) -> Scenario:
+    from scenario import load_scenario  # loaded on use: pydantic and shapely start slowly
+
+    try:
+        return config.resolved or load_scenario(config.scenario)
+    except ScenarioError as exc:
+        raise RunError(str(exc)) from exc
+
+
+def _plant_fmu(config: RunConfig, scenario: Scenario, params: dict[str, float]) -> Path:
+    try:
+        path = config.fmu or scenario.fmu or fmu_path(2)
+        return check_plant_fmu(path, params)
+    except (FmuCheckError, FileNotFoundError) as exc:
+        raise RunError(str(exc)) from exc
+
+
+def _check_can_interface(config: RunConfig) -> None:
+    if config.can_interface == "socketcan" and not _has_socketcan():
+        raise RunError(
+            "--can-interface socketcan: this host has no SocketCAN (AF_CAN); use the default "
+            "virtual bus or tcphub, or run on Linux with vcan0/can0"
+        )
+    hub = config.layout == "processes" and config.can_interface == "tcphub"
+    if config.can_channel is None and config.can_interface != "virtual" and not hub:
+        raise RunError(f"--can-channel is needed with the {config.can_interface} interface")
+
+
+def _has_socketcan() -> bool:
+    try:
+        with socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW):
+            return True
+    except (AttributeError, OSError):
+        return False
+
+
+def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) -> RunResult:
+    scenario, scenario_file, nmpc, reference, steps, params, fmu, realism = setup
+    out = config.out
     keys = KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
     ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))
     with ExitStack() as stack:
         credentials = _credentials(stack, config)
         bus = _bus(stack, config)
-        mcap = stack.enter_context(McapLog(out / "run.mcap"))
+        x0 = start_state(nmpc, reference, scenario.start_offset)
         plant = stack.enter_context(
-            _plant(config, keys, bus, ports, nmpc, reference, credentials, realism)
+            _plant(config, keys, bus, ports, nmpc, x0, params, fmu, credentials, realism)
         )
+        mcap = stack.enter_context(McapLog(out / "run.mcap"))
         estimates = EstimateLog(plant.session, keys)
         stack.callback(estimates.close)
         recorder = ZenohRecorder(
@@ -148,24 +238,26 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         spec = ComponentSpec(
             config.layout,
             config.mode,
-            config.controller,
-            config.solver,
-            config.scenario,
-            config.horizon,
+            nmpc.model,
+            nmpc.solver,
+            scenario.label if scenario.is_builtin else str(scenario_file.resolve()),
+            nmpc.N,
             nmpc,
             keys,
             bus,
             ports,
             wrap_gateway_bus=_gateway_bus_wrapper(hooks, realism),
             credentials=credentials,
+            reference=reference.states(),
             sensing=realism.sensing,
         )
         components = Components(spec)
         stack.callback(components.close)
         components.start()
-        _wait_ready(plant, keys)
+        _wait_ready(plant, keys, components)
         context = RunContext(config, keys, plant, components, (recorder, can_log, mcap))
         hooks.on_start(context)
+        started.append(True)
         loop = _run_loop(context, steps, reference, hooks)
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     if loop.exit_reason == "completed" and (error := _output_error(context)):
@@ -179,7 +271,7 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         metrics["estimation"] = estimation_metrics(estimates.snapshot(), truth, nmpc.Ts)
     metrics["link"]["duplicate_commands"] = recorder.duplicates
     try:
-        _write(out, loop, reference, recorder.commands, metrics, config, clock)
+        _write(out, loop, reference, recorder.commands, metrics, config, realism)
     except OSError as exc:
         raise RunError(
             f"the run ended ({loop.exit_reason}) but its results could not be written to {out}: "
@@ -241,11 +333,12 @@ def _plant(
     bus: BusConfig,
     ports: dict[str, int],
     nmpc: NmpcConfig,
-    reference: ReferencePath,
+    x0: np.ndarray,
+    params: dict[str, float],
+    fmu: Path,
     credentials: RunCredentials | None,
     realism: Realism,
 ) -> Iterator[PlantNode]:
-    x0 = start_state(nmpc, reference)
     # A lost CAN frame makes the lockstep ECU wait out the deadline: keep that wait short.
     deadline_s = min(config.deadline_s, 1.0) if realism.can_loss > 0 else config.deadline_s
     node_config = PlantNodeConfig(
@@ -256,7 +349,7 @@ def _plant(
         mode=config.mode,
         Ts=nmpc.Ts,
         deadline_s=deadline_s,
-        params={**realism.fmu_params, **config.fmu_params},
+        params=params,
         initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
         noise_std=config.noise_std,
         latency_steps=config.latency_steps,
@@ -264,7 +357,7 @@ def _plant(
         sensors=realism.sensors,
         actuators=realism.actuators,
     )
-    node = PlantNode(node_config)
+    node = PlantNode(node_config, fmu=fmu)
     try:
         yield node
     finally:
@@ -292,16 +385,24 @@ def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:
     return BusConfig("virtual", f"tractor-sil-{uuid.uuid4().hex[:8]}")
 
 
-def _wait_ready(plant: PlantNode, keys: KeySpace) -> None:
-    """Both the controller's and the gateway's liveliness tokens are visible to the plant."""
-    deadline = time.monotonic() + READY_TIMEOUT_S
+def _wait_ready(plant: PlantNode, keys: KeySpace, components: Components) -> None:
+    """Both the controller's and the gateway's liveliness tokens are visible to the plant.
+
+    Components started elsewhere get READY_TIMEOUT_S; our own child processes may take longer
+    on a loaded machine (the controller compiles its solver), as long as they are alive: one
+    that exits ends the wait at once with its return code."""
+    timeout = CHILD_READY_TIMEOUT_S if components.processes else READY_TIMEOUT_S
+    deadline = time.monotonic() + timeout
     missing = ["controller", "gateway"]
     while missing and time.monotonic() < deadline:
         missing = [c for c in missing if not _alive(plant, keys.alive(c))]
+        for name, process in components.processes.items():
+            if name in missing and process.poll() is not None:
+                raise RunError(f"the {name} process exited with rc {process.returncode}")
         if missing:
             time.sleep(0.05)
     if missing:
-        raise RunError(f"component(s) {missing} did not come up within {READY_TIMEOUT_S:.0f} s")
+        raise RunError(f"component(s) {missing} did not come up within {timeout:.0f} s")
 
 
 def _alive(plant: PlantNode, key: str) -> bool:
@@ -451,12 +552,16 @@ def _write(
     commands: dict[int, Command],
     metrics: dict,
     config: RunConfig,
-    clock_s: float = 0.0,
+    realism: Realism,
 ) -> None:
-    info = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(config).items()}
-    info["realism"] = _json_safe(asdict(config.effective_realism()))
-    info["reference_clock_delay_s"] = clock_s
-    write_outputs(out, _as_log(loop, commands, clock_s), reference, metrics, {"run": info})
+    values = {f.name: getattr(config, f.name) for f in fields(config)}
+    info = {k: (str(v) if isinstance(v, Path) else v) for k, v in values.items()}
+    del info["resolved"]
+    info["realism"] = _json_safe(asdict(realism))
+    info["reference_clock_delay_s"] = realism.clock_delay_s
+    write_outputs(
+        out, _as_log(loop, commands, realism.clock_delay_s), reference, metrics, {"run": info}
+    )
 
 
 def _json_safe(value: object) -> object:

@@ -8,11 +8,15 @@ import signal
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from contract import KeySpace, loopback
 from contract.errors import ContractError
 from contract.zenoh_config import ZenohEndpoints, with_auth
 from sil.credentials import password_from
+
+if TYPE_CHECKING:
+    from scenario import Scenario
 
 
 def add_zenoh_arguments(
@@ -117,3 +121,20 @@ def setup_logging(verbose: bool) -> None:
         level=logging.DEBUG if verbose else logging.INFO,
         format="%(asctime)s %(name)s %(levelname)s %(message)s",
     )
+
+
+def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--scenario",
+        default="paper-field",
+        metavar="NAME|FILE",
+        help="a built-in scenario (`tractor-sil scenarios`) or a scenario .toml file "
+        "(default paper-field)",
+    )
+
+
+def load_scenario_arg(args: argparse.Namespace) -> Scenario:
+    """The scenario of --scenario; raises ScenarioError (one line) when it cannot be used."""
+    from scenario import load_scenario  # loaded on use: pydantic and shapely start slowly
+
+    return load_scenario(args.scenario)

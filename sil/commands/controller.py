@@ -5,16 +5,20 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
 import zenoh
 
 from contract import ContractError
 from contract.zenoh_session import open_session
 from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
-from controller.reference import SCENARIOS
+from controller.reference import SCENARIOS, scenario_reference
 from controller.service import NmpcService
+from scenario import ScenarioError
 from sil.commands.common import (
+    add_scenario_argument,
     add_zenoh_arguments,
     key_space,
+    load_scenario_arg,
     one_line,
     setup_logging,
     wait_for_interrupt,
@@ -26,25 +30,43 @@ DEFAULT_PORT = 7448
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("controller", help="run the NMPC as a Zenoh service")
-    parser.add_argument("--controller", choices=CONTROLLER_MODELS, default="trailer")
-    parser.add_argument("--solver", choices=SOLVERS, default="fast")
-    parser.add_argument("--scenario", choices=SCENARIOS, default="paper-field")
-    parser.add_argument("--horizon", type=int, default=60, help="N (default 60)")
+    parser.add_argument("--controller", choices=CONTROLLER_MODELS, help="default: the scenario's")
+    parser.add_argument("--solver", choices=SOLVERS, help="default: the scenario's")
+    add_scenario_argument(parser)
+    parser.add_argument("--horizon", type=int, help="N (default: the scenario's, 60)")
     parser.add_argument("-v", "--verbose", action="store_true")
     add_zenoh_arguments(parser, default_listen=DEFAULT_PORT, user="controller")
     parser.set_defaults(func=run)
 
 
+def _scenario(args: argparse.Namespace) -> tuple[str, NmpcConfig, np.ndarray]:
+    """Name, NMPC options and state references. The controller's own paper-field (the same
+    path bit for bit, tests/scenario) needs no scenario file: the service starts sooner."""
+    if args.scenario in SCENARIOS:
+        config = NmpcConfig(
+            model=args.controller or "trailer",
+            solver=args.solver or "fast",
+            N=args.horizon if args.horizon is not None else 60,
+        )
+        return args.scenario, config, scenario_reference(args.scenario, config.Ts).states()
+    scenario = load_scenario_arg(args)
+    config = scenario.nmpc_config(model=args.controller, solver=args.solver, N=args.horizon)
+    return scenario.label, config, scenario.reference(config.Ts).states()
+
+
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     try:
-        config = NmpcConfig(model=args.controller, solver=args.solver, N=args.horizon)
+        label, config, reference = _scenario(args)
         session = open_session(zenoh_config_text(args), allow_remote=args.allow_remote)
-    except (ContractError, ValueError, zenoh.ZError) as exc:  # ZError: e.g. the port is busy
+    except (ScenarioError, ContractError, ValueError, zenoh.ZError) as exc:  # ZError: busy port
         print(f"tractor-sil controller: {one_line(exc)}", file=sys.stderr)
         return 2
     try:
-        with NmpcService(session, config, keys=key_space(args), scenario=args.scenario) as svc:
+        service = NmpcService(
+            session, config, keys=key_space(args), scenario=label, reference=reference
+        )
+        with service as svc:
             print(f"controller: serving {key_space(args).root} (Ctrl-C to stop)", file=sys.stderr)
             wait_for_interrupt(svc.failed)
             if svc.failed.is_set():  # a worker ended: the token is withdrawn, exit non-zero

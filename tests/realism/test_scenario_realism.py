@@ -1,0 +1,87 @@
+"""The scenario file is how a run is configured: the realistic built-ins are the issue-9 profile,
+and the `[sensors]` / `[plant]` keys of any scenario file reach the realism runtime."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+
+from controller.config import NmpcConfig
+from scenario import Scenario, ScenarioError, load_scenario
+from sil.realism import Realism, realism_for, realistic
+
+NMPC = NmpcConfig()
+
+
+def _file(tmp_path: Path, plant: str, sensors: str) -> Path:
+    """paper-field with these [plant] and [sensors] sections."""
+    base = load_scenario("paper-field").resolved()
+    base.pop("plant"), base.pop("sensors")
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(base) + f"\n[plant]\n{plant}\n[sensors]\n{sensors}\n")
+    return path
+
+
+def test_the_realistic_builtins_are_the_issue_profile_on_the_papers_route() -> None:
+    ours = realism_for(load_scenario("paper-field-realistic"), NMPC)
+    issue = realistic(NMPC)
+    assert ours.sensors == issue.sensors and ours.actuators == issue.actuators
+    assert ours.sensing == issue.sensing and ours.can_loss == issue.can_loss
+    assert ours.fmu_params == pytest.approx(issue.fmu_params)
+    no_hitch = realism_for(load_scenario("paper-field-realistic-no-hitch"), NMPC)
+    assert no_hitch.sensors == issue.without_hitch_sensor().sensors
+    paper = load_scenario("paper-field").reference(0.1)
+    realistic_route = load_scenario("paper-field-realistic").reference(0.1)
+    np.testing.assert_array_equal(realistic_route.xy, paper.xy)
+
+
+def test_ideal_scenarios_add_nothing() -> None:
+    assert realism_for(load_scenario("paper-field"), NMPC) == Realism()
+
+
+def test_every_realism_key_reaches_the_runtime(tmp_path: Path) -> None:
+    plant = "parameters = { tau_gamma = 0.1, tau_v = 0.5, d2 = 1.4 }\nlatency_s = 0.2"
+    sensors = 'model = "realistic"\nnoise_pos_m = 0.03\nnoise_angle_deg = 0.4'
+    scenario = Scenario.from_file(_file(tmp_path, plant, sensors))
+    r = realism_for(scenario, NMPC)
+    assert r.actuators.delay_steps == 2  # latency_s: the ECU applies commands 0.2 s late
+    assert r.sensing is not None and r.sensing.command_delay_s == pytest.approx(0.2)
+    lags = r.sensing.estimator.lags
+    assert (lags.tau_gamma, lags.tau_phi, lags.tau_v) == (0.1, 0.0, 0.5)
+    assert r.sensing.clock_delay_s == pytest.approx(0.7)
+    assert r.fmu_params["d2"] == 1.4 and scenario.plant_params()["d2"] == 1.4
+    assert r.sensors is not None and r.sensors.gnss is not None
+    assert r.sensors.gnss.sigma_m == 0.03
+    sigmas = {a.joint: a.sigma for a in r.sensors.angles}
+    assert sigmas == pytest.approx({j: math.radians(0.4) for j in ("gamma", "phi", "beta")})
+    # the ideal plant's shortcuts stay off: the sensors and the ECU model noise and latency
+    assert scenario.latency_steps == 0 and scenario.noise_std == (0.0,) * 6
+
+
+def test_hitch_keys(tmp_path: Path) -> None:
+    base = 'model = "realistic"\nnoise_pos_m = 0.01\nnoise_angle_deg = 0.1\n'
+    with_sigma = Scenario.from_file(_file(tmp_path, "", base + "hitch_noise_deg = 0.3"))
+    angles = realism_for(with_sigma, NMPC).sensors.angles  # type: ignore[union-attr]
+    assert {a.joint: a.sigma for a in angles}["beta"] == pytest.approx(math.radians(0.3))
+    without = Scenario.from_file(_file(tmp_path, "", base + "hitch_sensor = false"))
+    angles = realism_for(without, NMPC).sensors.angles  # type: ignore[union-attr]
+    assert [a.joint for a in angles] == ["gamma", "phi"]
+
+
+@pytest.mark.parametrize(
+    "sensors",
+    [
+        'model = "realistic"',  # a real sensor has noise: the EKF needs its sigma
+        'model = "realistic"\nnoise_pos_m = 0.01\nnoise_angle_deg = 0.0',
+        'model = "lidar"\nnoise_pos_m = 0.01\nnoise_angle_deg = 0.1',
+        'model = "realistic"\nnoise_pos_m = 0.01\nnoise_angle_deg = 0.1\nhitch_sensor = "no"',
+        'model = "realistic"\nnoise_pos_m = 0.01\nnoise_angle_deg = 0.1\nhitch_noise_deg = 0',
+    ],
+)
+def test_bad_realism_keys_are_refused(sensors: str, tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="sensors"):
+        Scenario.from_file(_file(tmp_path, "", sensors))
