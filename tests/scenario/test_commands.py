@@ -101,7 +101,7 @@ def test_the_plant_fmu_is_checked(tmp_path: Path) -> None:
         (["--fmu", "WRONG"], "lacks the variables"),
         (["--scenario", "PARAM"], "no parameters ['tau_x']"),
         (["--can-interface", "socketcan", "--can-channel", "vcan-none0"], "socketcan"),
-        (["--steps", "0"], "steps must be >= 1"),
+        (["--steps", "0"], "steps must be an integer >= 1"),
     ],
 )
 def test_a_refused_run_writes_nothing(
