@@ -50,6 +50,11 @@ def _scenario(args: argparse.Namespace) -> tuple[str, NmpcConfig, np.ndarray]:
         )
         return args.scenario, config, scenario_reference(args.scenario, config.Ts).states()
     scenario = load_scenario_arg(args)
+    if scenario.realistic:  # this service would steer by the true state, not by the sensors
+        raise ValueError(
+            f"{scenario.label} has realistic sensors: the sensed controller runs inside "
+            "`tractor-sil run` (inline layout) only, for now"
+        )
     config = scenario.nmpc_config(model=args.controller, solver=args.solver, N=args.horizon)
     return scenario.label, config, scenario.reference(config.Ts).states()
 

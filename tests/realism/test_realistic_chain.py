@@ -59,6 +59,19 @@ def test_refused_combinations_exit_2_and_write_nothing(argv: list[str], tmp_path
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.parametrize("command", ["controller", "plant"])
+def test_the_standalone_commands_refuse_realistic_scenarios(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Neither would carry the sensors and the EKF: refused, not run silently ideal."""
+    argv = [command, "--scenario", "paper-field-realistic"]
+    if command == "plant":
+        argv += ["--out", str(tmp_path / "r"), "--no-progress"]
+    assert main(argv) == 2
+    assert "inline layout" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["paper-field-realistic", "paper-field-realistic-no-hitch"])
 def test_full_field_realistic_within_the_paper_bands(scenario: str, tmp_path: Path) -> None:
