@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
@@ -40,6 +40,7 @@ from gateway.codec import CanCodec
 from gateway.ecu_rules import EcuOutput, EcuRulesConfig
 from sil.actuators import ActuatorConfig, Actuators
 from sil.fmu_plant import FmuPlant
+from sil.operator_events import OperatorStop
 from sil.sensors import SensorsConfig, SensorSuite
 from sil.virtual_ecu import VirtualEcu
 
@@ -64,6 +65,7 @@ class PlantNodeConfig:
     ecu: EcuRulesConfig = field(default_factory=EcuRulesConfig)
     sensors: SensorsConfig | None = None  # publish plant/measurement from these sensors
     actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
+    stops: tuple[OperatorStop, ...] = ()  # operator stops: the ECU output is held at zero
 
     def __post_init__(self) -> None:
         if self.mode not in ("lockstep", "realtime"):
@@ -157,6 +159,8 @@ class PlantNode:
         acked = self._receive_command(k, t)
         ecu_t = self._ecu_time(t)
         applied = self.ecu.inputs(ecu_t)
+        if any(stop.holds(t) for stop in self.config.stops):  # the operator holds the machine
+            applied = replace(applied, v_f=0.0, omega1=0.0, omega2=0.0)
         inputs = self.actuators.apply(applied.v_f, applied.omega1, applied.omega2)
         self.plant.set_inputs(*inputs)
         self.plant.do_step(self.config.Ts)

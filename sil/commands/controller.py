@@ -10,7 +10,7 @@ import zenoh
 
 from contract import ContractError
 from contract.zenoh_session import open_session
-from controller.config import CONTROLLER_MODELS, SOLVERS, NmpcConfig
+from controller.config import CONTROLLER_MODELS, REFERENCES, SOLVERS, NmpcConfig
 from controller.reference import SCENARIOS, scenario_reference
 from controller.service import NmpcService
 from scenario import ScenarioError
@@ -34,6 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--solver", choices=SOLVERS, help="default: the scenario's")
     add_scenario_argument(parser)
     parser.add_argument("--horizon", type=int, help="N (default: the scenario's, 60)")
+    parser.add_argument("--reference", choices=REFERENCES, help="NMPC formulation override")
+    parser.add_argument("--v-max", type=float, help="NMPC speed bound override (m/s)")
+    parser.add_argument("--allow-reverse", action="store_true")
     parser.add_argument("-v", "--verbose", action="store_true")
     add_zenoh_arguments(parser, default_listen=DEFAULT_PORT, user="controller")
     parser.set_defaults(func=run)
@@ -63,6 +66,11 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     try:
         label, config, reference = _scenario(args)
+        config = config.updated(
+            **({} if args.reference is None else {"reference": args.reference}),
+            **({} if args.v_max is None else {"v_max": args.v_max}),
+            **({"allow_reverse": True} if args.allow_reverse else {}),
+        )
         session = open_session(zenoh_config_text(args), allow_remote=args.allow_remote)
     except (ScenarioError, ContractError, ValueError, zenoh.ZError) as exc:  # ZError: busy port
         print(f"tractor-sil controller: {one_line(exc)}", file=sys.stderr)

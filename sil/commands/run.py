@@ -14,6 +14,7 @@ import zenoh
 from contract import ContractError
 from controller.config import CONTROLLER_MODELS, SOLVERS
 from scenario import ScenarioError
+from sil.commands.closed_loop import add_path_arguments, path_options
 from sil.commands.common import (
     add_output_arguments,
     add_scenario_argument,
@@ -68,6 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="realistic scenarios: the sensed controller (EKF + delay compensation, default on) "
         "or today's controller handed the true state (off)",
     )
+    add_path_arguments(p)
     add_output_arguments(p)
     p.set_defaults(func=run)
 
@@ -76,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     sigterm_as_interrupt()
     try:
+        more, start, stops = path_options(args)
         scenario = load_scenario_arg(args)
         spec = scenario.spec
         if error := _realism_error(args, scenario):
@@ -100,6 +103,11 @@ def run(args: argparse.Namespace) -> int:
                 args.latency_steps if args.latency_steps is not None else scenario.latency_steps
             ),
             fmu=args.fmu,
+            reference=more.get("reference"),
+            v_max=more.get("v_max"),
+            allow_reverse=more.get("allow_reverse", False),
+            start=None if start.is_nominal else start,
+            stops=stops,
             robust=args.robust != "off",
         )
         result = run_sil(config)
