@@ -162,6 +162,10 @@ class Guidance:
             return self._accept(int(t), result)
         return self._fail(int(t), result)
 
+    def standstill(self, t: int, status: str) -> Command:
+        """A stop command (ramped within the rate limits) that does not latch: no state yet."""
+        return self._stop(int(t), status, 0.0, 0)
+
     def _beta_out_of_range(self, x: object) -> str:
         """Why the plant's beta is beyond what the controller handles, or ''."""
         if not isinstance(x, np.ndarray) or x.shape != (NX,) or not np.isfinite(x[BETA]):

@@ -299,6 +299,6 @@ SCENARIOS = ("paper-field",)
 
 
 def scenario_reference(name: str, Ts: float) -> ReferencePath:
-    if name == "paper-field":
+    if name in SCENARIOS:
         return paper_field(Ts=Ts)
     raise ValueError(f"unknown scenario {name!r}; known: {SCENARIOS}")

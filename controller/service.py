@@ -33,10 +33,12 @@ from contract import (
     ConfigMessage,
     ContractError,
     KeySpace,
+    Measurement,
     Plan,
     PlantState,
     SolveReply,
     SolveRequest,
+    StateEstimate,
     decode,
     encode,
     encoding,
@@ -48,6 +50,7 @@ from controller.guidance import Command as GuidanceCommand
 from controller.guidance import Guidance
 from controller.model import VehicleParams
 from controller.reference import scenario_reference
+from controller.sensed import SensedGuidance, SensingConfig
 
 log = logging.getLogger("tractor_sil.controller")
 
@@ -92,8 +95,10 @@ class NmpcService:
         keys: KeySpace | None = None,
         scenario: str = "paper-field",
         reference: np.ndarray | None = None,
+        sensing: SensingConfig | None = None,
     ) -> None:
         self.session = session
+        self.sensing = sensing  # None: steer by plant/state; else by plant/measurement via an EKF
         self.keys = keys or KeySpace()
         self.stats = ServiceStats()
         self._lock = threading.Lock()  # guards the cyclic guidance against a config swap
@@ -105,6 +110,7 @@ class NmpcService:
         self._scenario = scenario
         self._reference = reference
         self.guidance, self._oneshot = self._build(config)
+        self.sensed = SensedGuidance(self.guidance, sensing) if sensing is not None else None
         self._token: zenoh.LivelinessToken | None = None
         self._threads: list[threading.Thread] = []
         self._declare()
@@ -125,13 +131,17 @@ class NmpcService:
         }
         self._cmd_pub = s.declare_publisher(k.nmpc_cmd, encoding=encoding(Command), **cyclic)
         self._plan_pub = s.declare_publisher(k.nmpc_plan, encoding=encoding(Plan), **cyclic)
+        self._estimate_pub = s.declare_publisher(
+            k.nmpc_estimate, encoding=encoding(StateEstimate), **cyclic
+        )
         self._states: Mailbox[bytes] = Mailbox(256)
         self._inboxes: dict[str, Mailbox[zenoh.Query]] = {
             "config": Mailbox(CONFIG_INBOX),
             "solve": Mailbox(SOLVE_INBOX),
         }
         self._state_sub = s.declare_subscriber(
-            k.plant_state, lambda sample: self._states.put(sample.payload.to_bytes())
+            k.plant_state if self.sensing is None else k.plant_measurement,
+            lambda sample: self._states.put(sample.payload.to_bytes()),
         )
         self._solve_q = s.declare_queryable(k.nmpc_solve, lambda q: self._admit("solve", q))
         self._config_q = s.declare_queryable(k.nmpc_config, lambda q: self._admit("config", q))
@@ -162,6 +172,7 @@ class NmpcService:
             self._config_q,
             self._cmd_pub,
             self._plan_pub,
+            self._estimate_pub,
         ):
             entity.undeclare()
 
@@ -194,6 +205,9 @@ class NmpcService:
 
     # -- cyclic path: plant state -> command -------------------------------------------------
     def _state_once(self) -> None:
+        if self.sensed is not None:
+            self._measurement_once()
+            return
         states = [s for s in map(self._decode_state, self._states.get_all(POLL_S)) if s]
         if states:
             # Answer only the newest state: in real-time mode a stale command is worse than none.
@@ -230,6 +244,62 @@ class NmpcService:
         plan = to_plan(cmd, state.seq, state.t, config.Ts, config.vehicle, config.model)
         if plan is not None:
             self._plan_pub.put(encode(plan))
+        self._set_healthy(not stopping)
+
+    # -- cyclic path with sensing: plant measurement -> estimate -> command -----------------
+    def _measurement_once(self) -> None:
+        """Every measurement is fused (readings must not be lost), only the newest is answered."""
+        messages = [m for m in map(self._decode_measurement, self._states.get_all(POLL_S)) if m]
+        for i, m in enumerate(messages):
+            self._on_measurement(m, answer=i == len(messages) - 1)
+        self.stats.skipped += max(0, len(messages) - 1)
+
+    def _decode_measurement(self, payload: bytes) -> Measurement | None:
+        try:
+            return decode(payload, Measurement)
+        except ContractError as exc:
+            self.stats.rejected += 1
+            log.error("rejected plant measurement: %s", exc)
+            return None
+
+    def _on_measurement(self, m: Measurement, answer: bool) -> None:
+        assert self.sensed is not None
+        if not answer:  # fused, not answered: no command was sent for it
+            with self._lock:
+                self.sensed.history.correct(m.t - self.guidance.config.Ts, np.array(m.u_applied))
+                self.sensed.ekf.receive(m.readings, m.t)
+            self.stats.states += 1
+            return
+        try:
+            with self._lock:
+                cmd = self.sensed.step(m.readings, m.seq, m.t, np.array(m.u_applied))
+                stopping = self.guidance.stopping
+                config = self.guidance.config
+                estimate = self.sensed.last_estimate
+                ekf = self.sensed.ekf
+                counts = (ekf.accepted, dict(ekf.rejected))
+        except ValueError as exc:
+            self.stats.rejected += 1
+            log.error("no command for measurement seq %d: %s", m.seq, exc)
+            return
+        self.stats.states += 1
+        self.stats.commands += 1
+        self._cmd_pub.put(encode(to_command(cmd, m.seq, m.t)))
+        plan = to_plan(cmd, m.seq, m.t, config.Ts, config.vehicle, config.model)
+        if plan is not None:
+            self._plan_pub.put(encode(plan))
+        if estimate is not None:
+            message = StateEstimate(
+                m.seq,
+                m.t,
+                estimate.t_est,
+                estimate.t_state,
+                tuple(map(float, estimate.x)),
+                tuple(map(float, estimate.std)),
+                counts[0],
+                counts[1],
+            )
+            self._estimate_pub.put(encode(message))
         self._set_healthy(not stopping)
 
     def _new_run(self, seq: int) -> None:
@@ -347,6 +417,8 @@ class NmpcService:
             raise
         with self._lock, self._oneshot_lock:
             self.guidance, self._oneshot = guidance, oneshot
+            if self.sensed is not None:
+                self.sensed.guidance = guidance
         log.info("controller config updated: %s", describe_change(names, self._reference))
 
 

@@ -177,11 +177,20 @@ class Scenario:
         return s.offset_m, math.radians(s.heading_deg), math.radians(s.beta_deg)
 
     @property
+    def realistic(self) -> bool:
+        """Sensors, latency and lags are modelled by the realism runtime (sil.realism)."""
+        return self.spec.sensors.model == "realistic"
+
+    @property
     def latency_steps(self) -> int:
-        return round(self.spec.plant.latency_s / DEFAULT_TS)
+        """The ideal plant's stale published state (realistic: 0, the ECU applies late)."""
+        return 0 if self.realistic else round(self.spec.plant.latency_s / DEFAULT_TS)
 
     @property
     def noise_std(self) -> tuple[float, ...]:
+        """The ideal plant's noise on the published state (realistic: 0, the sensors have it)."""
+        if self.realistic:
+            return (0.0,) * 6
         s = self.spec.sensors
         return (s.noise_pos_m,) * 2 + (math.radians(s.noise_angle_deg),) * 4
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, StrictInt, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, StrictBool, StrictInt, model_validator
 
 Num = Annotated[float, Strict()]  # an int or a float, never a string or a bool
 Point = tuple[Num, Num]
@@ -69,8 +69,22 @@ class PlantSection(Section):
 
 
 class SensorsSection(Section):
+    # ideal: the true state is published (plus the noise below, `run` only); realistic: RTK GNSS
+    # and angle sensors with these sigmas, read by the EKF controller (sil.realism, issue 9)
+    model: Literal["ideal", "realistic"] = "ideal"
     noise_pos_m: Num = Field(0.0, ge=0.0)
     noise_angle_deg: Num = Field(0.0, ge=0.0)
+    hitch_sensor: StrictBool = True  # realistic: a hitch-angle (beta) sensor is fitted
+    hitch_noise_deg: Num | None = Field(None, gt=0.0)  # realistic: default noise_angle_deg
+
+    @model_validator(mode="after")
+    def _realistic_needs_noise(self) -> SensorsSection:
+        if self.model == "realistic" and (self.noise_pos_m <= 0 or self.noise_angle_deg <= 0):
+            raise ValueError(
+                "sensors.model = 'realistic' needs noise_pos_m > 0 and noise_angle_deg > 0 "
+                "(the sensors' sigmas)"
+            )
+        return self
 
 
 class ControllerSection(Section):

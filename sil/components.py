@@ -16,6 +16,7 @@ import numpy as np
 from contract import KeySpace, loopback
 from contract.zenoh_session import open_session
 from controller.config import NmpcConfig
+from controller.sensed import SensingConfig
 from controller.service import NmpcService
 from gateway.bridge import Gateway, GatewayConfig
 from gateway.bus import BusConfig, open_bus
@@ -48,6 +49,7 @@ class ComponentSpec:
     bus: BusConfig
     ports: dict[str, int]
     wrap_gateway_bus: BusWrapper | None = None  # inline only: e.g. a fault-injecting bus
+    sensing: SensingConfig | None = None  # inline only: the controller steers by measurements
     credentials: RunCredentials | None = None  # per-run Zenoh user/password of each component
     reference: np.ndarray | None = None  # inline: the scenario's state references
 
@@ -82,6 +84,7 @@ class Components:
             keys=s.keys,
             scenario=s.scenario,
             reference=s.reference,
+            sensing=s.sensing,
         ).start()
 
     def stop_controller(self, *, kill: bool = False) -> None:

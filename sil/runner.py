@@ -19,7 +19,7 @@ import time
 import uuid
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
@@ -38,6 +38,8 @@ from scenario import ScenarioError
 from sil.closed_loop import ClosedLoopLog, default_steps, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.credentials import RunCredentials
+from sil.estimation_metrics import EstimateLog, estimation_metrics
+from sil.faults.bus import FaultyBus
 from sil.fmu_check import FmuCheckError, check_plant_fmu
 from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError
@@ -47,6 +49,7 @@ from sil.operator_events import OperatorStop, StartOffset, scenario_stops
 from sil.plant_node import PlantNode, PlantNodeConfig, StepRecord
 from sil.ports import free_loopback_ports
 from sil.progress import Progress
+from sil.realism import Realism, realism_for
 from sil.recorders import CanRecorder, ZenohRecorder
 
 if TYPE_CHECKING:
@@ -86,6 +89,8 @@ class RunConfig:
     allow_reverse: bool = False
     start: StartOffset | None = None  # start offset override (default: the scenario's)
     stops: tuple[OperatorStop, ...] = ()  # operator stops (the ECU output is held at zero)
+    realism: Realism | None = None  # default: the scenario's ([sensors] model, sil.realism)
+    robust: bool = True  # False: a realistic plant with today's controller (handed the truth)
 
 
 @dataclass
@@ -135,6 +140,9 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         **({} if config.v_max is None else {"v_max": config.v_max}),
         **({"allow_reverse": True} if config.allow_reverse else {}),
     )
+    realism = _realism(config, scenario, nmpc)
+    if realism.sensing is not None and config.layout != "inline":
+        raise RunError("the sensed (robust) controller runs in the inline layout only, for now")
     reference = scenario.reference(nmpc.Ts)
     steps = (
         config.steps if config.steps is not None else default_steps(nmpc, reference, config.stops)
@@ -149,7 +157,7 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     if config.plant_zenoh is not None:  # a leaky or unreadable Zenoh config, before any file
         config_from(config.plant_zenoh, allow_remote=config.allow_remote)
     _check_can_interface(config)
-    params = {**scenario.plant_params(), **config.fmu_params}
+    params = {**scenario.plant_params(), **realism.fmu_params, **config.fmu_params}
     fmu = _plant_fmu(config, scenario, params)
     created = _first_missing(config.out)
     out = prepare_output_dir(config.out)
@@ -157,12 +165,21 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     try:
         check_free_space(out, steps)
         scenario_file = scenario.write(out / "scenario.toml")
-        setup = (scenario, scenario_file, nmpc, reference, steps, params, fmu)
+        setup = (scenario, scenario_file, nmpc, reference, steps, params, fmu, realism)
         return _run(config, hooks, setup, started)
     except BaseException:
         if created is not None and not started:
             shutil.rmtree(created, ignore_errors=True)  # nothing ran: leave no half folder
         raise
+
+
+def _realism(config: RunConfig, scenario: Scenario, nmpc: NmpcConfig) -> Realism:
+    """What the run adds to the ideal loop: the config's, else the scenario's (none: ideal)."""
+    try:
+        realism = config.realism or realism_for(scenario, nmpc)
+    except ValueError as exc:
+        raise RunError(f"scenario {scenario.label}: {exc}") from exc
+    return realism if config.robust else realism.with_controller(False)
 
 
 def _first_missing(path: Path) -> Path | None:
@@ -212,7 +229,7 @@ def _has_socketcan() -> bool:
 
 
 def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) -> RunResult:
-    scenario, scenario_file, nmpc, reference, steps, params, fmu = setup
+    scenario, scenario_file, nmpc, reference, steps, params, fmu, realism = setup
     out = config.out
     keys = KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
     ports = dict(zip(("plant", "controller", "gateway"), free_loopback_ports(3), strict=True))
@@ -221,9 +238,11 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
         bus = _bus(stack, config)
         x0 = start_state(nmpc, reference, config.start or scenario.start_offset)
         plant = stack.enter_context(
-            _plant(config, keys, bus, ports, nmpc, x0, params, fmu, credentials)
+            _plant(config, keys, bus, ports, nmpc, x0, params, fmu, credentials, realism)
         )
         mcap = stack.enter_context(McapLog(out / "run.mcap"))
+        estimates = EstimateLog(plant.session, keys)
+        stack.callback(estimates.close)
         recorder = ZenohRecorder(
             plant.session, keys, mcap, lambda: plant.plant.time
         )  # the plant's session sees all
@@ -241,9 +260,10 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
             keys,
             bus,
             ports,
-            wrap_gateway_bus=hooks.wrap_gateway_bus,
+            wrap_gateway_bus=_gateway_bus_wrapper(hooks, realism),
             credentials=credentials,
             reference=reference.states(),
+            sensing=realism.sensing,
         )
         components = Components(spec)
         stack.callback(components.close)
@@ -256,10 +276,16 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     if loop.exit_reason == "completed" and (error := _output_error(context)):
         loop.exit_reason = f"output_error: {error}"  # failed while the files were closed
-    metrics = _metrics(loop, reference, recorder.commands, plant, gateway_counts, can_log.frames)
+    clock = realism.clock_delay_s  # the reference clock the controller tracked (0: step 0)
+    metrics = _metrics(
+        loop, reference, recorder.commands, plant, gateway_counts, can_log.frames, clock
+    )
+    if realism.sensing is not None:
+        truth = np.array([r.x_true for r in loop.records])
+        metrics["estimation"] = estimation_metrics(estimates.snapshot(), truth, nmpc.Ts)
     metrics["link"]["duplicate_commands"] = recorder.duplicates
     try:
-        _write(out, loop, reference, recorder.commands, metrics, config)
+        _write(out, loop, reference, recorder.commands, metrics, config, realism)
     except OSError as exc:
         raise RunError(
             f"the run ended ({loop.exit_reason}) but its results could not be written to {out}: "
@@ -325,7 +351,10 @@ def _plant(
     params: dict[str, float],
     fmu: Path,
     credentials: RunCredentials | None,
+    realism: Realism,
 ) -> Iterator[PlantNode]:
+    # A lost CAN frame makes the lockstep ECU wait out the deadline: keep that wait short.
+    deadline_s = min(config.deadline_s, 1.0) if realism.can_loss > 0 else config.deadline_s
     node_config = PlantNodeConfig(
         stops=config.stops,
         keys=keys,
@@ -334,18 +363,28 @@ def _plant(
         bus=bus,
         mode=config.mode,
         Ts=nmpc.Ts,
-        deadline_s=config.deadline_s,
+        deadline_s=deadline_s,
         params=params,
         initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
         noise_std=config.noise_std,
         latency_steps=config.latency_steps,
         ecu=SIL_ECU,
+        sensors=realism.sensors,
+        actuators=realism.actuators,
     )
     node = PlantNode(node_config, fmu=fmu)
     try:
         yield node
     finally:
         node.close()
+
+
+def _gateway_bus_wrapper(hooks: RunHooks, realism: Realism) -> BusWrapper | None:
+    """The hooks' wrapper, else the profile's frame loss (both directions) on the gateway's bus."""
+    if hooks.wrap_gateway_bus is not None or realism.can_loss == 0:
+        return hooks.wrap_gateway_bus
+    p = realism.can_loss
+    return lambda bus: FaultyBus(bus, drop_p=p, drop_rx_p=p, seed=7)
 
 
 def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:
@@ -462,7 +501,7 @@ class _Applied:
     iterations: int = 0
 
 
-def _as_log(loop: LoopLog, commands: dict[int, Command]) -> ClosedLoopLog:
+def _as_log(loop: LoopLog, commands: dict[int, Command], clock_s: float = 0.0) -> ClosedLoopLog:
     log_ = ClosedLoopLog()
     for r in loop.records:
         cmd = commands.get(r.seq)
@@ -472,7 +511,7 @@ def _as_log(loop: LoopLog, commands: dict[int, Command]) -> ClosedLoopLog:
             f"ecu={r.applied.state}/{r.applied.exit_code} solver={cmd.solver_status if cmd else '-'}",
             cmd.solve_ms if cmd else math.nan,
         )
-        log_.record(r.t, r.x_true, r.outputs, applied)  # type: ignore[arg-type]
+        log_.record(r.t - clock_s, r.x_true, r.outputs, applied)  # type: ignore[arg-type]
     return log_
 
 
@@ -483,10 +522,11 @@ def _metrics(
     plant: PlantNode,
     gateway_counts: dict[str, int],
     frames_on_bus: int,
+    clock_s: float = 0.0,
 ) -> dict:
     if not loop.records:
         raise RunError(f"the run produced no step ({loop.exit_reason})")
-    time_ = np.array([r.t for r in loop.records])
+    time_ = np.array([r.t for r in loop.records]) - clock_s
     trailer = np.array([r.x_true[:2] for r in loop.records])
     solve_ms = np.array([commands[r.seq].solve_ms for r in loop.records if r.seq in commands])
     failures = sum(1 for c in commands.values() if c.mode != "track")
@@ -527,7 +567,24 @@ def _write(
     commands: dict[int, Command],
     metrics: dict,
     config: RunConfig,
+    realism: Realism,
 ) -> None:
-    values = {f.name: getattr(config, f.name) for f in fields(config) if f.name != "resolved"}
+    values = {f.name: getattr(config, f.name) for f in fields(config)}
     info = {k: (str(v) if isinstance(v, Path) else v) for k, v in values.items()}
-    write_outputs(out, _as_log(loop, commands), reference, metrics, {"run": info})
+    del info["resolved"]
+    info["realism"] = _json_safe(asdict(realism))
+    info["reference_clock_delay_s"] = realism.clock_delay_s
+    write_outputs(
+        out, _as_log(loop, commands, realism.clock_delay_s), reference, metrics, {"run": info}
+    )
+
+
+def _json_safe(value: object) -> object:
+    """Infinity (an unlimited valve rate) as null: run.json stays strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value

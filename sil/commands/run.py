@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import can
 import zenoh
@@ -25,6 +26,9 @@ from sil.commands.common import (
 )
 from sil.report import write_report
 from sil.runner import RunConfig, RunError, run_sil
+
+if TYPE_CHECKING:
+    from scenario import Scenario
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -59,6 +63,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--latency-steps", type=int, help="the published state is K steps old (default: scenario's)"
     )
+    p.add_argument(
+        "--robust",
+        choices=("on", "off"),
+        help="realistic scenarios: the sensed controller (EKF + delay compensation, default on) "
+        "or today's controller handed the true state (off)",
+    )
     add_path_arguments(p)
     add_output_arguments(p)
     p.set_defaults(func=run)
@@ -71,6 +81,9 @@ def run(args: argparse.Namespace) -> int:
         more, start, stops = path_options(args)
         scenario = load_scenario_arg(args)
         spec = scenario.spec
+        if error := _realism_error(args, scenario):
+            print(f"tractor-sil run: {error}", file=sys.stderr)
+            return 2
         noise = (args.noise[0],) * 2 + (args.noise[1],) * 4 if args.noise else scenario.noise_std
         config = RunConfig(
             out=output_dir(args, args.controller or spec.controller.model),
@@ -95,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
             allow_reverse=more.get("allow_reverse", False),
             start=None if start.is_nominal else start,
             stops=stops,
+            robust=args.robust != "off",
         )
         result = run_sil(config)
     except (
@@ -119,3 +133,15 @@ def run(args: argparse.Namespace) -> int:
     print(f"outputs in {result.out.resolve()}")
     print(json.dumps({"exit": result.metrics["exit"]}))
     return 0 if result.exit_reason == "completed" else 1
+
+
+def _realism_error(args: argparse.Namespace, scenario: Scenario) -> str | None:
+    """--robust only with realistic sensors; the ideal plant's shortcuts never with them."""
+    if args.robust is not None and not scenario.realistic:
+        return f"--robust needs a realistic scenario ([sensors] model), not {scenario.label}"
+    if scenario.realistic and (args.latency_steps or args.noise):
+        return (
+            "--noise / --latency-steps are the ideal plant's shortcuts; a realistic scenario "
+            "models sensors and latency itself"
+        )
+    return None

@@ -12,7 +12,15 @@ from controller.reference import paper_field
 from scenario import Scenario, builtin_names, load_scenario
 from sil.cli import main
 
-BUILTINS = ("curved-track", "narrow-rows", "paper-field", "pole-field", "pond-field")
+BUILTINS = (
+    "curved-track",
+    "narrow-rows",
+    "paper-field",
+    "paper-field-realistic",
+    "paper-field-realistic-no-hitch",
+    "pole-field",
+    "pond-field",
+)
 ARRAYS = ("t", "xy", "yaw", "speed", "s", "labels", "segment_index")
 
 
