@@ -22,7 +22,9 @@ def test_twenty_percent_drop_degrades_but_only_disengages_by_rule(tmp_path: Path
 
 
 def test_corrupted_replayed_repeated_and_jumping_frames_are_never_applied(tmp_path: Path) -> None:
-    rows = rows_link.corrupted_frames(tmp_path, steps=80)
+    rows = rows_link.corrupted_frames(
+        tmp_path, steps=110
+    )  # the 4th kind is frame 56: margin for missed deadlines
     assert [r.observed["injected"] > 0 for r in rows] == [True] * 4
     for row in rows:
         assert row.observed["applied"] == 0 and row.passed, (row.fault, row.observed)
