@@ -260,6 +260,9 @@ class EcuRun:
     ecu: object  # sil.virtual_ecu.VirtualEcu
     plant: object | None = None  # sil.fmu_plant.FmuPlant
     period_s: float = 0.05
+    # ArticulatedState (+ EcuSession) every `state_every` cycles: its DBC cycle is 100 ms. At
+    # 50 ms the VM's one emulated CPU spent on them what the gateway needed for its commands.
+    state_every: int = 2
     outputs: list[tuple[float, object]] = field(default_factory=list)  # (now, EcuOutput)
     t0: float = field(default_factory=time.monotonic)
 
@@ -275,8 +278,8 @@ class EcuRun:
                 each_cycle()  # in this thread: a second Python thread would starve the VM's CPU
             now = time.monotonic() - self.t0
             self.ecu.receive(now)
-            gamma, phi, v_f = self._measured()
-            self.ecu.send_state(now, gamma, phi, v_f)
+            if len(self.outputs) % self.state_every == 0:
+                self.ecu.send_state(now, *self._measured())
             out = self.ecu.inputs(now)
             self.outputs.append((now, out))
             if self.plant is not None:

@@ -50,8 +50,7 @@ def capture(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, list
     gateway = GatewayProcess(port, folder / "gateway.out")
     controller = Controller(port)
     ecu_bus = open_bus(BusConfig("socketcan", CHANNEL), (CMD.frame_id,))
-    # The ECU answers at ArticulatedState's DBC cycle (100 ms): the VM has one emulated CPU.
-    loop = EcuRun(VirtualEcu(ecu_bus, VM_ECU_RULES), period_s=0.1)
+    loop = EcuRun(VirtualEcu(ecu_bus, VM_ECU_RULES))  # ArticulatedState at its 100 ms DBC cycle
     try:
         controller.wait_for_gateway(gateway)
         loop.run(0.5)  # off frames before any command
