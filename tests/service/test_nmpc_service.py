@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import pytest
 import zenoh
+from service_support import query, subscribe
 
 from contract import (
     Command,
@@ -18,25 +19,13 @@ from contract import (
     SolveRequest,
     decode,
     encode,
-    loopback,
 )
 from contract.mailbox import Mailbox
-from contract.zenoh_session import open_session
 from controller.config import NmpcConfig
 from controller.service import NmpcService
 
 KEYS = KeySpace(vehicle_id="svc-test")
 AT_START = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-@pytest.fixture
-def sessions(free_port: Callable[[], int]) -> Iterator[tuple[zenoh.Session, zenoh.Session]]:
-    server_port = free_port()
-    server = open_session(loopback(server_port))
-    client = open_session(loopback(free_port(), [server_port]))
-    yield server, client
-    client.close()
-    server.close()
 
 
 @pytest.fixture
@@ -46,18 +35,11 @@ def service(sessions: tuple[zenoh.Session, zenoh.Session]) -> Iterator[NmpcServi
 
 
 def _subscribe(session: zenoh.Session, key: str) -> Mailbox[bytes]:
-    box: Mailbox[bytes] = Mailbox(64)
-    session.declare_subscriber(key, lambda sample: box.put(sample.payload.to_bytes()))
-    return box
+    return subscribe(session, key, depth=64)
 
 
 def _query(session: zenoh.Session, key: str, payload: bytes | None) -> bytes:
-    for _ in range(20):  # the queryable is discovered shortly after the sessions connect
-        replies = [r for r in session.get(key, payload=payload, timeout=10.0) if r.ok is not None]
-        if replies:
-            return bytes(replies[0].ok.payload.to_bytes())
-        time.sleep(0.1)
-    raise AssertionError(f"no reply on {key}")
+    return query(session, key, payload, tries=20, timeout=10.0)
 
 
 def _wait_alive(session: zenoh.Session, expected: bool) -> None:

@@ -10,6 +10,7 @@ from collections.abc import Callable, Iterator
 
 import pytest
 import zenoh
+from service_support import query, subscribe
 
 from contract import (
     Command,
@@ -20,10 +21,8 @@ from contract import (
     SolveRequest,
     decode,
     encode,
-    loopback,
 )
 from contract.mailbox import Mailbox
-from contract.zenoh_session import open_session
 from controller.config import NmpcConfig
 from controller.service import NmpcService
 
@@ -34,34 +33,17 @@ VAST = b"9" * 5000
 
 
 @pytest.fixture
-def sessions(free_port: Callable[[], int]) -> Iterator[tuple[zenoh.Session, zenoh.Session]]:
-    server_port = free_port()
-    server = open_session(loopback(server_port))
-    client = open_session(loopback(free_port(), [server_port]))
-    yield server, client
-    client.close()
-    server.close()
-
-
-@pytest.fixture
 def service(sessions: tuple[zenoh.Session, zenoh.Session]) -> Iterator[NmpcService]:
     with NmpcService(sessions[0], NmpcConfig(N=20), keys=KEYS) as svc:
         yield svc
 
 
 def _subscribe(session: zenoh.Session, key: str) -> Mailbox[bytes]:
-    box: Mailbox[bytes] = Mailbox(256)
-    session.declare_subscriber(key, lambda sample: box.put(sample.payload.to_bytes()))
-    return box
+    return subscribe(session, key, depth=256)
 
 
 def _query(session: zenoh.Session, key: str, payload: bytes | None) -> bytes:
-    for _ in range(50):  # the queryable is discovered shortly after the sessions connect
-        replies = [r for r in session.get(key, payload=payload, timeout=30.0) if r.ok is not None]
-        if replies:
-            return bytes(replies[0].ok.payload.to_bytes())
-        time.sleep(0.1)
-    raise AssertionError(f"no reply on {key}")
+    return query(session, key, payload, tries=50, timeout=30.0)
 
 
 def _alive(session: zenoh.Session) -> bool:
