@@ -14,7 +14,8 @@ real time), so the same code runs deterministically under a sim clock and in a c
   otherwise "off" frames: zero rates, v_f = 0, with the stop reason. Never silence.
 - When the ECU reports it is not engaged while the gateway engaged it, the sequence restarts at
   once with `auto_reengage` (a SIL option), else "off" is held until the ECU reports off with
-  exit code none (its operator acknowledged the fault) or a new session.
+  no fault pending (exit code none after its operator acknowledged the fault, or a refused
+  sequence) or a new session. While the ECU reports an unacknowledged fault no sequence starts.
 - In lockstep `on_command` puts the command's frames out at once (the whole off->armed->engaged
   handshake in one burst when (re)engaging), `on_tick` sends "off" frames once the stream is stale.
   In real time `cycle` sends what is due; a command only updates what the next cycle sends."""
@@ -48,6 +49,12 @@ from gateway.watch import TIME_EPS, CommandWatch
 
 log = logging.getLogger(__name__)
 HEARTBEAT_INITIAL = 251
+# ECU exit codes that carry no fault to acknowledge: an "off" ECU showing one accepts a new engage
+# sequence (sequence_error: it refused an out-of-order one and waits for off -> armed -> engaged).
+NO_FAULT_PENDING = frozenset({"none", "sequence_error", "commanded_off", "remote_command_timeout"})
+# A held "off" ends when the ECU shows its fault acknowledged or an engage it refused; an ECU
+# switched off at the cab (commanded_off) stays off until its operator or a new session.
+HOLD_RELEASED_BY = frozenset({"none", "sequence_error"})
 HEARTBEAT_WRAP = 251  # sequence runs 0..250
 # Longer than this, a tractor would drive on a dead controller's last command for too long.
 MAX_COMMAND_TIMEOUT_S = 2.0
@@ -230,12 +237,12 @@ class GatewayCore:
         self._check_ecu_timeout(now)
         fresh = self.watch.fresh(now)
         command = self.watch.latest if fresh else None
-        want = fresh and self.session != NO_SESSION
+        want = fresh and self.session != NO_SESSION and not self._ecu_fault_pending()
         u, clamped = self.codec.clamp_command(command.u) if command is not None else ((), ())
         messages: list[can.Message] = []
         for _ in range(len(("off", "armed", "engaged"))):  # a burst walks the handshake once
             mode = self.sequencer.next_mode(now, want)
-            messages.append(self._articulated(mode, u))
+            messages.append(self._articulated(mode, u, fresh))
             if not burst or not want or mode == "engaged" or self.sequencer.held:
                 break
         if with_iso:
@@ -247,13 +254,15 @@ class GatewayCore:
         clamped_out = clamped if carried is not None else ()
         return Emission(tuple(messages), carried, (self._counter - 1) % 16, clamped_out)
 
-    def _articulated(self, mode: str, u: tuple[float, ...]) -> can.Message:
+    def _articulated(self, mode: str, u: tuple[float, ...], fresh: bool) -> can.Message:
         if mode == "engaged" and u:
             v_f, omega1, omega2 = u
             frame = ArticulatedCmd("engaged", v_f, omega1, omega2, counter=self._counter)
         else:
-            stopping = mode == "armed" or self._shutting_down
-            reason = "none" if stopping else self.watch.stop_reason()
+            # A stale stream names its cause; an "off" the gateway chose with a fresh stream (held,
+            # no session, the ECU's fault not yet acknowledged) is a plain commanded off.
+            own_choice = mode == "armed" or self._shutting_down or fresh
+            reason = "none" if own_choice else self.watch.stop_reason()
             frame = ArticulatedCmd(mode, 0.0, 0.0, 0.0, reason, counter=self._counter)
             self.counts.off_frames += mode == "off"
         self._counter = (self._counter + 1) % 16
@@ -295,7 +304,7 @@ class GatewayCore:
         """The ECU's report decides: engaged by us but not engaged there (fault, off after a lost
         frame, a power cycle) restarts the sequence, or holds "off" for its operator."""
         if self.sequencer.held:
-            if frame.state == "off" and frame.exit_code == "none":
+            if frame.state == "off" and frame.exit_code in HOLD_RELEASED_BY:
                 self.sequencer.restart()
                 self.counts.reengages += 1
             return
@@ -343,6 +352,15 @@ class GatewayCore:
             self.counts.ecu_timeouts += 1
             self.last_error = f"no valid frame from the ECU for {self._ecu_timeout:g} s"
         self.session, self.ecu = NO_SESSION, None
+
+    def _ecu_fault_pending(self) -> bool:
+        """The ECU's last report shows a fault its operator has not acknowledged: an engage
+        sequence now would be ignored, and one straddling the acknowledgement is out of order."""
+        if self.ecu is None:
+            return False
+        return self.ecu.state == "fault" or (
+            self.ecu.state == "off" and self.ecu.exit_code not in NO_FAULT_PENDING
+        )
 
     def _ecu_engaged(self) -> bool:
         return self.ecu is not None and self.ecu.state == "engaged"

@@ -122,7 +122,46 @@ def test_an_ecu_fault_report_restarts_the_handshake_after_the_holdoff() -> None:
     status = ecu.report(core, 0.3, "fault", "bad_crc")
     assert status is not None and status.state == "fault" and status.exit_code == "bad_crc"
     frames = commands_in(core.on_command(0.4, cmd(4, 0.4), lockstep=True))
-    assert [f.mode for f in frames] == ["off", "armed", "engaged"]
+    assert [f.mode for f in frames] == ["off"]  # the fault is not acknowledged yet
+    ecu.report(core, 0.5, "off", "bad_crc")
+    assert [f.mode for f in commands_in(core.on_command(0.5, cmd(5, 0.5), lockstep=True))] == [
+        "off"
+    ]
+    ecu.report(core, 0.6, "off", "none")  # acknowledged at the ECU; "off" went out before
+    frames = commands_in(core.on_command(0.6, cmd(6, 0.6), lockstep=True))
+    assert [f.mode for f in frames] == ["armed", "engaged"]
+
+
+def test_no_engage_sequence_starts_while_the_ecu_shows_an_unacknowledged_fault() -> None:
+    """An armed frame ignored by the faulted ECU and an engaged one after its acknowledgement
+    would be out of order (sequence_error, and a held gateway waiting for "none" forever)."""
+    ecu = EcuFrames()
+    core = session_core(CoreConfig(), ecu)
+    core.set_alive(0.0, True)
+    ecu.report(core, 0.0, "off", "counter_jump")
+    for k in range(1, 4):
+        frames = commands_in(core.on_command(0.1 * k, cmd(k, 0.1 * k), lockstep=True))
+        assert [(f.mode, f.stop_reason) for f in frames] == [("off", "none")]
+    ecu.report(core, 0.4, "off", "none")
+    frames = commands_in(core.on_command(0.4, cmd(4, 0.4), lockstep=True))
+    assert [f.mode for f in frames] == ["armed", "engaged"]
+
+
+def test_a_held_gateway_restarts_after_the_ecu_refused_a_sequence() -> None:
+    ecu = EcuFrames()
+    core = session_core(CoreConfig(reengage_holdoff_s=0.25), ecu)
+    core.set_alive(0.0, True)
+    core.on_command(0.0, cmd(0, 0.0), lockstep=True)
+    ecu.report(core, 0.3, "off", "sequence_error")  # engaged by us, refused there: held
+    assert core.sequencer.held
+    ecu.report(core, 0.4, "off", "sequence_error")
+    assert not core.sequencer.held and core.counts.reengages == 1
+    ecu.report(core, 0.5, "off", "commanded_off")
+    core.on_command(0.5, cmd(5, 0.5), lockstep=True)
+    ecu.report(core, 0.8, "off", "commanded_off")  # switched off at the cab: stays held
+    assert core.sequencer.held
+    ecu.report(core, 0.9, "off", "commanded_off")
+    assert core.sequencer.held
 
 
 def test_gsc_curvature_follows_the_command_and_the_measured_angles() -> None:
