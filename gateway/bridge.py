@@ -7,10 +7,17 @@ the cyclic sender: when it dies the bus goes silent (no kernel-side periodic sen
 
 Clocks: `realtime` uses the wall clock (seconds since start); `lockstep` uses sim time, the
 largest `t` seen on plant/state and on accepted nmpc/cmd (a future-dated command is refused and
-never moves the clock), so timeouts run in sim time."""
+never moves the clock), so timeouts run in sim time.
+
+A lost bus (a restarted tcphub, an unplugged adapter): the CAN reader reopens a bus it opened
+itself with bounded back-off; once a bus is back the core restarts the engage sequence, so the
+first ArticulatedCmd on it is "off" (the ECU meanwhile timed out to its safe state by itself).
+After `bus_lost_s` without a bus the gateway withdraws `alive/gateway`, sets `failed` with the
+reason in `failure`, and its command exits non-zero: never a token without a bus behind it."""
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import queue
@@ -44,6 +51,8 @@ log = logging.getLogger(__name__)
 ClockMode = Literal["realtime", "lockstep"]
 PENDING_ALIVE_S = 0.5  # a command may precede its liveliness sample on another channel
 READ_TIMEOUT_S = 0.05
+RECONNECT_FIRST_S = 0.05  # back-off before the first reopen, doubled after each failure
+RECONNECT_MAX_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -54,15 +63,18 @@ class GatewayConfig:
     bus: BusConfig = field(default_factory=BusConfig)
     clock: ClockMode = "lockstep"
     core: CoreConfig = field(default_factory=CoreConfig)
+    bus_lost_s: float = 10.0  # give up (token withdrawn, `failed` set) after this long without bus
 
     def __post_init__(self) -> None:
         if self.clock not in ("realtime", "lockstep"):
             raise ValueError(f"clock must be 'realtime' or 'lockstep', got {self.clock!r}")
+        if not (isinstance(self.bus_lost_s, int | float) and 0.1 <= self.bus_lost_s <= 3600):
+            raise ValueError(f"bus_lost_s must be in [0.1, 3600] s, got {self.bus_lost_s!r}")
 
 
 @dataclass(frozen=True)
 class _Event:
-    kind: str  # cmd | state | alive | can | stop
+    kind: str  # cmd | state | alive | can | bus_up | stop
     value: Any = None
     wall: float = 0.0
 
@@ -87,6 +99,11 @@ class Gateway:
         self.handler_errors = 0  # events whose handling raised (logged with traceback)
         self._pending: _Event | None = None
         self._acked_seq: int | None = None
+        self._token: Any = None
+        self.failed = threading.Event()  # the gateway gave up (its token is withdrawn)
+        self.failure = ""  # why, in one line
+        self.reconnects = 0  # buses reopened after a loss
+        self.bus_lost_at: float | None = None  # monotonic time the bus went, while it is gone
 
     # ---- lifecycle --------------------------------------------------------------------------
     def __enter__(self) -> Gateway:
@@ -117,7 +134,7 @@ class Gateway:
                 keys.alive("controller"), self._enqueue("alive"), history=True
             )
         )
-        self._declared.append(liveliness.declare_token(keys.alive("gateway")))
+        self._token = liveliness.declare_token(keys.alive("gateway"))
         self._spawn(self._read_can, "gateway-can-rx")
         self._spawn(self._run, "gateway-core")
 
@@ -130,12 +147,14 @@ class Gateway:
             sub.undeclare()  # no more callbacks after this
         for thread in self._threads:
             thread.join(timeout=5.0)
+        self._withdraw_token()
         for item in self._declared:
             item.undeclare()
         if self._session is not None:
             self._session.close()
         if self._own_bus and self._bus is not None:
-            self._bus.shutdown()
+            with contextlib.suppress(can.CanError, OSError, ValueError):
+                self._bus.shutdown()  # may be a bus already lost and shut down
 
     def stats(self) -> dict[str, int]:
         return self.core.counts.as_dict()
@@ -176,16 +195,62 @@ class Gateway:
         return callback
 
     def _read_can(self) -> None:
-        assert self._bus is not None
         while not self._stopping.is_set():
+            bus = self._bus
+            assert bus is not None
             try:
-                msg = self._bus.recv(timeout=READ_TIMEOUT_S)
+                msg = bus.recv(timeout=READ_TIMEOUT_S)
             except (can.CanError, OSError, ValueError) as exc:
-                log.error("gateway: CAN receive failed: %s", exc)
-                time.sleep(READ_TIMEOUT_S)
+                log.error("gateway: CAN receive failed: %s; reconnecting", exc)
+                self._reconnect(str(exc))
                 continue
             if msg is not None:
                 self._events.put(_Event("can", msg, time.monotonic()))
+
+    def _reconnect(self, error: str) -> None:
+        """Reopen the bus (or, when injected, wait for it) with bounded back-off; after
+        `bus_lost_s` without one, give up."""
+        lost_at, delay = time.monotonic(), RECONNECT_FIRST_S
+        self.bus_lost_at = lost_at
+        while not self._stopping.wait(delay):
+            try:
+                self._reopen_bus()
+                self.reconnects += 1
+                self.bus_lost_at = None
+                log.warning("gateway: CAN bus back after %.1f s", time.monotonic() - lost_at)
+                self._events.put(_Event("bus_up", None, time.monotonic()))
+                return
+            except (can.CanError, OSError, ValueError) as exc:
+                error = str(exc)
+            if time.monotonic() - lost_at >= self.config.bus_lost_s:
+                self._give_up(f"CAN bus lost for {self.config.bus_lost_s:g} s: {error}")
+                return
+            delay = min(2.0 * delay, RECONNECT_MAX_S)
+
+    def _reopen_bus(self) -> None:
+        """An own bus is shut down and opened again; an injected one must answer a receive.
+        Until a new bus is in place, sends go to the dead one and fail (counted)."""
+        assert self._bus is not None
+        if not self._own_bus:
+            msg = self._bus.recv(timeout=0.0)
+            if msg is not None:
+                self._events.put(_Event("can", msg, time.monotonic()))
+            return
+        with contextlib.suppress(can.CanError, OSError, ValueError):
+            self._bus.shutdown()
+        self._bus = open_bus(self.config.bus, self.core.codec.ecu_ids)
+
+    def _give_up(self, reason: str) -> None:
+        log.error("gateway: %s; withdrawing alive/gateway", reason)
+        self.failure = " ".join(reason.split())
+        self._withdraw_token()
+        self.failed.set()
+
+    def _withdraw_token(self) -> None:
+        token, self._token = self._token, None
+        if token is not None:
+            with contextlib.suppress(zenoh.ZError):
+                token.undeclare()
 
     # ---- the core thread --------------------------------------------------------------------
     def _run(self) -> None:
@@ -228,6 +293,9 @@ class Gateway:
             self._on_state(event.value)
         elif event.kind == "alive":
             self._on_alive(event.value)
+        elif event.kind == "bus_up":
+            # A new bus: the ECU on it starts from off, so the handshake does too ("off" first).
+            self._send(self.core.new_run(self._now()))
         elif event.kind == "can":
             status = self.core.on_frame(self._now(), event.value)
             if status is not None:
@@ -286,7 +354,7 @@ class Gateway:
             try:
                 self._bus.send(msg, timeout=0.01)
                 self.core.counts.frames_sent += 1
-            except can.CanError as exc:
+            except (can.CanError, OSError, ValueError) as exc:  # a lost bus: counted, not fatal
                 self.core.counts.send_errors += 1
                 self.core.last_error = f"CAN send failed: {exc}"
         seq = emission.command_seq

@@ -200,6 +200,19 @@ class GatewayCore:
         self.watch.set_alive(False)
         return self._emit(now, burst=False, with_iso=True)
 
+    def new_run(self, now: float) -> Emission:
+        """A new plant run (its clock may start over) or a new bus: the old command stream, the
+        ECU's alive counters and a hold no longer apply, cyclic frames are due on the new clock;
+        the frame returned is "off", so a new handshake starts from off. The ECU's session
+        stays until it times out (its new one may already have arrived)."""
+        self.watch.latest = None
+        self.sequencer.restart()
+        for check in self._ecu_counters.values():
+            check.resync()
+        self._heard_at = now if self._heard_at is not None else None
+        self._schedule = Schedule(self._schedule.cycles_s)
+        return self._emit(now, burst=False, with_iso=False)
+
     def on_frame(self, now: float, msg: can.Message) -> EcuStatus | None:
         """A frame read from the bus; a valid ArticulatedState becomes the EcuStatus to publish."""
         self.counts.frames_received += 1

@@ -53,6 +53,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="SIL only: restart the engage handshake as soon as the ECU reports not engaged "
         "(default: hold off until the ECU reports off / none, i.e. its operator acknowledged)",
     )
+    parser.add_argument(
+        "--bus-lost-timeout",
+        type=float,
+        default=GatewayConfig.bus_lost_s,
+        metavar="S",
+        help="while the CAN bus is gone, reconnect with back-off; after this long without it "
+        "withdraw alive/gateway and exit 1 (default %(default)s s)",
+    )
     parser.add_argument("-v", "--verbose", action="store_true")
     add_zenoh_arguments(parser, default_listen=DEFAULT_PORT, user="gateway")
     parser.set_defaults(func=run)
@@ -67,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
             allow_remote=args.allow_remote,
             bus=BusConfig(args.interface, args.channel, args.bitrate),
             clock=args.clock,
+            bus_lost_s=args.bus_lost_timeout,
             core=CoreConfig(
                 command_timeout_s=args.command_timeout,
                 auto_reengage=args.auto_reengage,
@@ -83,7 +92,10 @@ def run(args: argparse.Namespace) -> int:
             f"gateway: {args.interface}:{args.channel} <-> {config.keys.root} (Ctrl-C to stop)",
             file=sys.stderr,
         )
-        wait_for_interrupt()
+        wait_for_interrupt(gateway.failed)
+        if gateway.failed.is_set():  # no bus for too long: the token is already withdrawn
+            print(f"tractor-sil gateway: {gateway.failure}; stopping", file=sys.stderr)
+            return 1
     finally:
         gateway.stop()
         print(f"gateway: stopped; {gateway.stats()}", file=sys.stderr)
