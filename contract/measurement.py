@@ -88,11 +88,14 @@ class Measurement:
     """The readings delivered at plant step `seq` (sim time t), and the input the plant applied."""
 
     TYPE: ClassVar[str] = "plant_measurement"
-    FIELDS: ClassVar[frozenset[str]] = frozenset(("layout", "seq", "t", "readings", "u_applied"))
+    FIELDS: ClassVar[frozenset[str]] = frozenset(
+        ("layout", "seq", "t", "readings", "u_applied", "run")
+    )
     seq: int
     t: float
     readings: tuple[Reading, ...]
     u_applied: tuple[float, ...] = (0.0, 0.0, 0.0)  # [v_f, omega1, omega2] as the ECU reports it
+    run: str = ""  # the plant run's id, as in plant_state
 
     def to_payload(self) -> dict[str, Any]:
         return {
@@ -103,6 +106,7 @@ class Measurement:
             "u_applied": dict(
                 zip(("v_f", "omega1", "omega2"), map(float, self.u_applied), strict=True)
             ),
+            "run": self.run,
         }
 
     @classmethod
@@ -127,6 +131,7 @@ class Measurement:
                 Reading.from_payload(r, f"readings[{i}]") for i, r in enumerate(readings)
             ),
             u_applied=u,
+            run=f.run_id(obj.get("run", "")),
         )
 
 

@@ -53,11 +53,12 @@ class PlantState:
     """Measured plant state at sim time t (published by the plant, seq k at t = k·Ts)."""
 
     TYPE: ClassVar[str] = "plant_state"
-    FIELDS: ClassVar[frozenset[str]] = frozenset(("seq", "t", "state", "u_applied"))
+    FIELDS: ClassVar[frozenset[str]] = frozenset(("seq", "t", "state", "u_applied", "run"))
     seq: int
     t: float
     x: tuple[float, ...]  # STATE_NAMES order
     u_applied: tuple[float, ...] = (0.0, 0.0, 0.0)  # what the plant applied over the last step
+    run: str = ""  # the plant run's id (fresh per run); "" = not given
 
     def to_payload(self) -> dict[str, Any]:
         return {
@@ -65,6 +66,7 @@ class PlantState:
             "t": self.t,
             "state": _named(STATE_NAMES, self.x),
             "u_applied": _named(INPUT_NAMES, self.u_applied),
+            "run": self.run,
         }
 
     @classmethod
@@ -74,6 +76,7 @@ class PlantState:
             t=_time(obj),
             x=_state(f.require(obj, "state"), "state"),
             u_applied=_inputs(obj.get("u_applied", dict.fromkeys(INPUT_NAMES, 0.0)), "u_applied"),
+            run=f.run_id(obj.get("run", "")),
         )
 
 
@@ -83,7 +86,7 @@ class Command:
 
     TYPE: ClassVar[str] = "command"
     FIELDS: ClassVar[frozenset[str]] = frozenset(
-        ("seq", "t", "u", "mode", "solver_status", "solve_ms", "failures")
+        ("seq", "t", "u", "mode", "solver_status", "solve_ms", "failures", "run")
     )
     seq: int
     t: float
@@ -92,6 +95,7 @@ class Command:
     solver_status: str = ""
     solve_ms: float = 0.0
     failures: int = 0  # consecutive failed solves so far
+    run: str = ""  # the run of the state it answers
 
     def to_payload(self) -> dict[str, Any]:
         return {
@@ -102,6 +106,7 @@ class Command:
             "solver_status": self.solver_status,
             "solve_ms": self.solve_ms,
             "failures": self.failures,
+            "run": self.run,
         }
 
     @classmethod
@@ -114,6 +119,7 @@ class Command:
             solver_status=f.text(obj.get("solver_status", ""), "solver_status"),
             solve_ms=f.finite(obj.get("solve_ms", 0.0), "solve_ms", low=0.0, high=MAX_TIME),
             failures=f.integer(obj.get("failures", 0), "failures"),
+            run=f.run_id(obj.get("run", "")),
         )
 
 
@@ -320,12 +326,15 @@ def _object(value: Any, name: str) -> dict[str, Any]:
 @dataclass(frozen=True)
 class GatewayAck:
     TYPE: ClassVar[str] = "gateway_ack"
-    FIELDS: ClassVar[frozenset[str]] = frozenset(("seq", "t", "counter", "clamped", "counts"))
+    FIELDS: ClassVar[frozenset[str]] = frozenset(
+        ("seq", "t", "counter", "clamped", "counts", "run")
+    )
     seq: int  # the command's seq (= the plant state it answers)
     t: float  # the command's sim time
     counter: int  # alive counter of the last ArticulatedCmd sent for it
     clamped: tuple[str, ...] = ()  # signals limited to their physical range
     counts: Mapping[str, int] = field(default_factory=dict)  # the gateway's LinkCounts so far
+    run: str = ""  # the command's run
 
     def to_payload(self) -> dict[str, Any]:
         return {
@@ -334,6 +343,7 @@ class GatewayAck:
             "counter": self.counter,
             "clamped": list(self.clamped),
             "counts": dict(self.counts),
+            "run": self.run,
         }
 
     @classmethod
@@ -348,6 +358,7 @@ class GatewayAck:
             counter=f.integer(f.require(obj, "counter"), "counter", high=15),
             clamped=tuple(f.text(c, "clamped", max_len=64) for c in clamped),
             counts={str(k): f.integer(v, f"counts.{k}") for k, v in counts.items()},
+            run=f.run_id(obj.get("run", "")),
         )
 
 

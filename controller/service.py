@@ -45,6 +45,7 @@ from contract import (
     fields,
 )
 from contract.mailbox import Mailbox
+from contract.runs import RunTracker
 from controller.config import NmpcConfig
 from controller.guidance import Command as GuidanceCommand
 from controller.guidance import Guidance
@@ -81,7 +82,8 @@ class ServiceStats:
     busy: int = 0  # queries answered "busy" because their inbox was full
     dropped_states: int = 0  # states pushed out of a full inbox before the worker saw them
     errors: int = 0  # handler bugs caught (logged with traceback); the worker went on
-    new_runs: int = 0  # times a plant state's seq went back: guidance reset for a new run
+    new_runs: int = 0  # new plant runs (a new run id, or seq going back): guidance reset
+    old_run_samples: int = 0  # late states/measurements of a replaced run, ignored
 
 
 class NmpcService:
@@ -106,6 +108,7 @@ class NmpcService:
         self._stop = threading.Event()
         self.failed = threading.Event()  # a worker ended on its own: the process must exit
         self._last_seq = -1
+        self._runs = RunTracker()
         self._last_state_at = -math.inf
         self._scenario = scenario
         self._reference = reference
@@ -223,10 +226,9 @@ class NmpcService:
             return None
 
     def _on_state(self, state: PlantState) -> None:
+        if not self._same_run(state.run, state.seq):
+            return
         self._last_state_at = time.monotonic()
-        if state.seq < self._last_seq:
-            self._new_run(state.seq)
-        self._last_seq = state.seq
         try:
             with self._lock:
                 cmd = self.guidance.step(
@@ -240,7 +242,7 @@ class NmpcService:
             return
         self.stats.states += 1
         self.stats.commands += 1  # counted first: a subscriber may look as soon as it is out
-        self._cmd_pub.put(encode(to_command(cmd, state.seq, state.t)))
+        self._cmd_pub.put(encode(to_command(cmd, state.seq, state.t, state.run)))
         plan = to_plan(cmd, state.seq, state.t, config.Ts, config.vehicle, config.model)
         if plan is not None:
             self._plan_pub.put(encode(plan))
@@ -249,7 +251,8 @@ class NmpcService:
     # -- cyclic path with sensing: plant measurement -> estimate -> command -----------------
     def _measurement_once(self) -> None:
         """Every measurement is fused (readings must not be lost), only the newest is answered."""
-        messages = [m for m in map(self._decode_measurement, self._states.get_all(POLL_S)) if m]
+        decoded = [m for m in map(self._decode_measurement, self._states.get_all(POLL_S)) if m]
+        messages = [m for m in decoded if self._same_run(m.run, m.seq)]
         for i, m in enumerate(messages):
             self._on_measurement(m, answer=i == len(messages) - 1)
         self.stats.skipped += max(0, len(messages) - 1)
@@ -284,7 +287,7 @@ class NmpcService:
             return
         self.stats.states += 1
         self.stats.commands += 1
-        self._cmd_pub.put(encode(to_command(cmd, m.seq, m.t)))
+        self._cmd_pub.put(encode(to_command(cmd, m.seq, m.t, m.run)))
         plan = to_plan(cmd, m.seq, m.t, config.Ts, config.vehicle, config.model)
         if plan is not None:
             self._plan_pub.put(encode(plan))
@@ -302,14 +305,28 @@ class NmpcService:
             self._estimate_pub.put(encode(message))
         self._set_healthy(not stopping)
 
+    def _same_run(self, run: str, seq: int) -> bool:
+        """False for a late sample of a replaced run (ignored); a new run id, or without ids a
+        seq going back, resets the guidance first."""
+        verdict = self._runs.classify(run)
+        if verdict == "old":
+            self.stats.old_run_samples += 1
+            return False
+        if verdict == "new" or (run == "" and seq < self._last_seq):
+            self._new_run(seq)
+        self._last_seq = seq
+        return True
+
     def _new_run(self, seq: int) -> None:
         """seq went back: a new plant run. Only then is a latched stop cleared (the rule for
         far-off states: five of them latch a stop that lasts until the plant starts over; with
         per-run credentials only the run's own plant can publish states)."""
         self.stats.new_runs += 1
-        log.info("plant state seq %d after %d: a new run, guidance reset", seq, self._last_seq)
+        log.info("plant state seq %d (last %d): a new run, guidance reset", seq, self._last_seq)
         with self._lock:
             self.guidance.reset()
+            if self.sensed is not None and self.sensing is not None:  # a fresh estimator too
+                self.sensed = SensedGuidance(self.guidance, self.sensing)
 
     # -- queries --------------------------------------------------------------------------
     def _admit(self, kind: str, query: zenoh.Query) -> None:
@@ -422,8 +439,9 @@ class NmpcService:
         log.info("controller config updated: %s", describe_change(names, self._reference))
 
 
-def to_command(cmd: GuidanceCommand, seq: int, t: float) -> Command:
+def to_command(cmd: GuidanceCommand, seq: int, t: float, run: str = "") -> Command:
     return Command(
+        run=run,
         seq=seq,
         t=t,
         u=tuple(float(v) for v in cmd.u),

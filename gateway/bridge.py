@@ -7,7 +7,9 @@ the cyclic sender: when it dies the bus goes silent (no kernel-side periodic sen
 
 Clocks: `realtime` uses the wall clock (seconds since start); `lockstep` uses sim time, the
 largest `t` seen on plant/state and on accepted nmpc/cmd (a future-dated command is refused and
-never moves the clock), so timeouts run in sim time.
+never moves the clock), so timeouts run in sim time. The `run` id of the samples tells plant runs
+apart: a new one restarts the clock at its own time and the link from "off" (a second
+`tractor-sil plant` against a running gateway); late samples of a replaced run are ignored.
 
 A lost bus (a restarted tcphub, an unplugged adapter): the CAN reader reopens a bus it opened
 itself with bounded back-off; once a bus is back the core restarts the engage sequence, so the
@@ -43,6 +45,7 @@ from contract import (
     loopback,
 )
 from contract import encoding as contract_encoding
+from contract.runs import RunTracker
 from contract.zenoh_session import config_from
 from gateway.bus import BusConfig, open_bus
 from gateway.core import CoreConfig, Emission, GatewayCore
@@ -99,6 +102,7 @@ class Gateway:
         self.handler_errors = 0  # events whose handling raised (logged with traceback)
         self._pending: _Event | None = None
         self._acked_seq: int | None = None
+        self.runs = RunTracker()  # plant runs served one after another
         self._token: Any = None
         self.failed = threading.Event()  # the gateway gave up (its token is withdrawn)
         self.failure = ""  # why, in one line
@@ -309,6 +313,8 @@ class Gateway:
             self.core.last_error = str(exc)
             log.warning("gateway: rejected nmpc/cmd payload: %s", exc)
             return
+        if not self._in_run(command.run, command.t):
+            return
         if not self.core.watch.alive:
             if self._pending is not None:
                 self._refuse_pending()
@@ -330,8 +336,24 @@ class Gateway:
         except ContractError as exc:
             log.warning("gateway: ignored plant/state payload: %s", exc)
             return
+        if not self._in_run(state.run, state.t):
+            return
         self._sim_now = max(self._sim_now, state.t)
         self._send(self.core.on_tick(self._sim_now))
+
+    def _in_run(self, run: str, t: float) -> bool:
+        """False for a late sample of a replaced run. A new run (its state or, racing it, its
+        first command) restarts the lockstep clock at its time and the link from "off"."""
+        verdict = self.runs.classify(run)
+        if verdict == "old":
+            log.debug("gateway: ignored a late sample of a replaced run %s", run)
+            return False
+        if verdict == "new":
+            log.info("gateway: new run %s at t=%g: clock reset, handshake from off", run, t)
+            self._sim_now = t
+            self._acked_seq, self._pending = None, None
+            self._send(self.core.new_run(self._now()))
+        return True
 
     def _on_alive(self, alive: bool) -> None:
         self._send(self.core.set_alive(self._now(), alive))
@@ -362,7 +384,8 @@ class Gateway:
             self._acked_seq = seq
             command = self.core.watch.latest
             t = command.t if command is not None else 0.0
-            ack = GatewayAck(seq, t, emission.cmd_counter, emission.clamped, self.stats())
+            run = command.run if command is not None else ""
+            ack = GatewayAck(seq, t, emission.cmd_counter, emission.clamped, self.stats(), run)
             self._publishers["ack"].put(encode(ack))
 
     # ---- clocks -----------------------------------------------------------------------------

@@ -11,6 +11,7 @@ its session token before the first plant/state, so the gateway can engage at ste
 from __future__ import annotations
 
 import logging
+import secrets
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -104,6 +105,7 @@ class PlantNode:
         self._history: list[np.ndarray] = []
         self._u_applied = (0.0, 0.0, 0.0)
         self._wall0: float | None = None  # real time: the wall clock of the first step
+        self.run_id = secrets.token_hex(8)  # in every sample: controller and gateway reset for it
         self.plant = FmuPlant(fmu, params=config.params, initial=config.initial)
         try:
             self._own_bus = bus is None
@@ -150,11 +152,19 @@ class PlantNode:
         outputs = self.plant.outputs()
         x_pub = self._measure(x_true)
         self._state_pub.put(
-            encode(PlantState(seq=k, t=t, x=tuple(map(float, x_pub)), u_applied=self._u_applied))
+            encode(
+                PlantState(
+                    seq=k,
+                    t=t,
+                    x=tuple(map(float, x_pub)),
+                    u_applied=self._u_applied,
+                    run=self.run_id,
+                )
+            )
         )
         if self.sensors is not None:  # published after the truth: the sensed controller's trigger
             readings = self.sensors.step(k, x_true)
-            message = Measurement(seq=k, t=t, readings=readings, u_applied=self._u_applied)
+            message = Measurement(k, t, readings, self._u_applied, run=self.run_id)
             self._measurement_pub.put(encode(message))
         acked = self._receive_command(k, t)
         ecu_t = self._ecu_time(t)
@@ -209,9 +219,9 @@ class PlantNode:
             if payload is None:
                 return None
             ack = self._take_ack(payload)
-            if ack is not None and ack.seq == k:
+            if ack is not None and ack.seq == k and ack.run in (self.run_id, ""):
                 return ack
-            # acks of earlier steps arrive late after a missed deadline: stale, dropped
+            # acks of earlier steps (or of another run) arrive late: stale, dropped
         return None
 
     def _measure(self, x_true: np.ndarray) -> np.ndarray:
