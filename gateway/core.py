@@ -151,6 +151,7 @@ class GatewayCore:
         self._sent_seq: int | None = None
         self._status_seq = 0
         self._shutting_down = False
+        self._was_fresh = False
 
     # ---- events -----------------------------------------------------------------------------
     def set_alive(self, now: float, alive: bool) -> Emission:
@@ -236,6 +237,7 @@ class GatewayCore:
     def _emit(self, now: float, *, burst: bool, with_iso: bool) -> Emission:
         self._check_ecu_timeout(now)
         fresh = self.watch.fresh(now)
+        self._log_staleness(now, fresh)
         command = self.watch.latest if fresh else None
         want = fresh and self.session != NO_SESSION and not self._ecu_fault_pending()
         u, clamped = self.codec.clamp_command(command.u) if command is not None else ((), ())
@@ -294,6 +296,19 @@ class GatewayCore:
         return self._curvature
 
     # ---- helpers ----------------------------------------------------------------------------
+    def _log_staleness(self, now: float, fresh: bool) -> None:
+        """One line when the stream goes stale: the off frames that follow name it."""
+        if self._was_fresh and not fresh and not self._shutting_down:
+            age, latest = self.watch.age(now), self.watch.latest
+            log.warning(
+                "gateway: command stream stale (%s): sending off (%s)",
+                f"last seq {latest.seq} {age:.3f} s old, limit {self.watch.timeout_s:g} s"
+                if latest is not None and age is not None
+                else "controller liveliness token gone",
+                self.watch.stop_reason(),
+            )
+        self._was_fresh = fresh
+
     def _refuse(self, reason: str) -> Emission:
         self.counts.commands_rejected += 1
         self.last_error = reason
@@ -318,6 +333,11 @@ class GatewayCore:
             else:
                 self.sequencer.hold()
             self.last_error = f"ECU reports {frame.state} ({frame.exit_code}) while engaged"
+            log.warning(
+                "gateway: %s: %s",
+                self.last_error,
+                "engage sequence restarted" if self.config.auto_reengage else "off held",
+            )
 
     def _on_session(self, now: float, token: int) -> None:
         self._heard_at = now

@@ -40,6 +40,10 @@ class CommandWatch:
             and now - self._received_at <= self.timeout_s + TIME_EPS
         )
 
+    def age(self, now: float) -> float | None:
+        """Seconds since the last accepted command's freshness started (None: none yet)."""
+        return None if self.latest is None else now - self._received_at
+
     def stop_reason(self) -> str:
         """Why the stream is not fresh, in the DBC's StopReason terms."""
         if not self._ever_alive:
