@@ -4,7 +4,9 @@
 therefore makes fresh random passwords for plant, controller and gateway, in a dictionary file
 inside a private 0700 directory (the file 0600). Every session presents its own user/password
 and checks every link it accepts against the dictionary: a stranger without the run's secret is
-refused at the transport and can neither publish nor query nor see anything."""
+refused at the transport and can neither publish nor query nor see anything. Each session also
+carries the role rules of contract.zenoh_acl: a component whose password leaked can still pose
+only as itself (a leaked plant password cannot publish nmpc/cmd or hold alive/controller)."""
 
 from __future__ import annotations
 
@@ -12,10 +14,12 @@ import os
 import secrets
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from contract.errors import ContractError
+from contract.keys import KeySpace
+from contract.zenoh_acl import with_role_acl
 from contract.zenoh_config import with_auth
 
 COMPONENTS = ("plant", "controller", "gateway")
@@ -25,24 +29,27 @@ COMPONENTS = ("plant", "controller", "gateway")
 class RunCredentials:
     directory: Path
     passwords: dict[str, str]
+    keys: KeySpace = field(default_factory=KeySpace)  # the run's keys, for the role rules
 
     @property
     def dictionary(self) -> Path:
         return self.directory / "credentials.txt"
 
     @classmethod
-    def create(cls) -> RunCredentials:
+    def create(cls, keys: KeySpace | None = None) -> RunCredentials:
         directory = Path(tempfile.mkdtemp(prefix="tractor-sil-run-"))  # mode 0700
         passwords = {name: secrets.token_urlsafe(24) for name in COMPONENTS}
         text = "".join(f"{name}:{secret}\n" for name, secret in passwords.items())
         fd = os.open(directory / "credentials.txt", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
         with os.fdopen(fd, "w") as file:
             file.write(text)
-        return cls(directory, passwords)
+        return cls(directory, passwords, keys or KeySpace())
 
     def secure(self, config_json: str, name: str) -> str:
-        """The component's session config with its credentials and the run's dictionary."""
-        return with_auth(config_json, name, self.passwords[name], str(self.dictionary))
+        """The component's session config with its credentials, the run's dictionary and the
+        role rules (what each authenticated remote may publish)."""
+        config = with_auth(config_json, name, self.passwords[name], str(self.dictionary))
+        return with_role_acl(config, self.keys)
 
     def remove(self) -> None:
         shutil.rmtree(self.directory, ignore_errors=True)

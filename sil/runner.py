@@ -335,7 +335,9 @@ def _credentials(stack: ExitStack, config: RunConfig) -> RunCredentials | None:
     alone (`tractor-sil plant` authenticates with its own --auth-file, if any)."""
     if config.layout == "external":
         return None
-    credentials = RunCredentials.create()
+    credentials = RunCredentials.create(
+        KeySpace(prefix=config.prefix, vehicle_id=config.vehicle_id)
+    )
     stack.callback(credentials.remove)
     return credentials
 

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 from contract import KeySpace, loopback
 from contract.errors import ContractError
+from contract.zenoh_acl import with_role_acl
 from contract.zenoh_config import ZenohEndpoints, with_auth
 from sil.credentials import password_from
 
@@ -84,7 +85,8 @@ def zenoh_config_text(args: argparse.Namespace) -> str | Path:
     if not args.zenoh_user:
         raise ContractError("--auth-file needs --zenoh-user")
     secret = password_from(auth_file, args.zenoh_user)
-    return with_auth(text, args.zenoh_user, secret, str(auth_file))
+    # With the role rules: a remote authenticated as one role cannot publish another's keys.
+    return with_role_acl(with_auth(text, args.zenoh_user, secret, str(auth_file)), key_space(args))
 
 
 def key_space(args: argparse.Namespace) -> KeySpace:
