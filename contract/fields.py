@@ -134,11 +134,11 @@ def _digits(value: int) -> int:
     return digits - 1 if digits > 1 and magnitude < 10 ** (digits - 1) else digits
 
 
-_RUN_ID = re.compile(r"^[A-Za-z0-9_-]{0,64}$")
+_RUN_ID = re.compile(r"[A-Za-z0-9_-]{0,64}")
 
 
 def run_id(value: Any, name: str = "run") -> str:
     """A run id: up to 64 of [A-Za-z0-9_-]; "" means "not given" (a writer from before run ids)."""
-    if not isinstance(value, str) or not _RUN_ID.match(value):
+    if not isinstance(value, str) or not _RUN_ID.fullmatch(value):
         raise ContractError(f"field {name!r} must be a run id: up to 64 letters, digits, '_', '-'")
     return value
