@@ -26,6 +26,7 @@ class EcuLinkCounts:
     frames_rejected: int = 0  # corrupt (CRC, DLC, range) or counter errors
     frames_applied: int = 0
     state_frames_sent: int = 0
+    session_frames_sent: int = 0  # EcuSession announcements
     send_errors: int = 0
     receive_errors: int = 0
 
@@ -79,7 +80,8 @@ class VirtualEcu:
         """EcuSession: the session token the gateway must fold into ArticulatedCmd."""
         frame = EcuSession(self.rules.session_token, counter=self._session_counter)
         self._session_counter = (self._session_counter + 1) % 16
-        self._send(self.codec.encode(frame).message)
+        if self._send(self.codec.encode(frame).message):
+            self.counts.session_frames_sent += 1
 
     def inputs(self, now: float) -> EcuOutput:
         """The FMU inputs (v_f, omega1, omega2) to apply from `now`, and the ECU's state."""

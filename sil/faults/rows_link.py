@@ -223,10 +223,13 @@ class DelayHooks(LinkHooks):
     def __init__(self) -> None:
         super().__init__(delay_s=DELAY_S, tagger=self._tag, seed=5)
 
-    def _tag(self) -> int | None:
+    def _tag(self) -> tuple[int, float] | None:
+        """(seq, seconds since the gateway took it) of the command a frame carries, at sending."""
         gateway = self.context.components.gateway if self.context else None
-        latest = gateway.core.watch.latest if gateway is not None else None
-        return latest.seq if latest is not None else None
+        if gateway is None or (latest := gateway.core.watch.latest) is None:
+            return None
+        age = gateway.core.watch.age(gateway._now())
+        return None if age is None else (latest.seq, age)
 
 
 def can_delay(out: Path, steps: int = 150) -> Row:
@@ -238,8 +241,13 @@ def can_delay(out: Path, steps: int = 150) -> Row:
     result = run(out, hooks, steps=steps, mode="realtime")
     assert hooks.tap is not None
     applied = [e for e in hooks.tap.events if e.applied and e.sent and e.sent.tag is not None]
-    ages = [e.now - e.sent.tag * 0.1 for e in applied]  # type: ignore[union-attr,operator]
     link = [e.wall - e.sent.sent_wall for e in applied]  # type: ignore[union-attr]
+    # What the link guarantees: the age of a command when the ECU applies it, counted from when
+    # the gateway took it (on its clock at sending, plus the frame's time on the link and in the
+    # ECU's queue). Since the plant state it answers also counts the controller's own latency,
+    # which the link cannot bound (on a loaded machine it is seconds): reported, not judged.
+    ages = [e.sent.tag[1] + dt for e, dt in zip(applied, link, strict=True)]  # type: ignore[union-attr,index]
+    since_state = [e.now - e.sent.tag[0] * 0.1 for e in applied]  # type: ignore[union-attr,index]
     offs = disengages(hooks.records)
     world = result.metrics["tracking"]["world"]
     # A command is sent for at most 200 ms after the gateway took it, then takes <= 80 ms on
@@ -250,6 +258,7 @@ def can_delay(out: Path, steps: int = 150) -> Row:
         "applied_frames": len(applied),
         "command_age_max_s": rounded(max(ages, default=0.0)),
         "command_age_mean_s": rounded(sum(ages) / len(ages) if ages else 0.0),
+        "age_since_state_max_s": rounded(max(since_state, default=0.0)),
         "stale_bound_s": round(stale_bound, 3),
         "frame_age_at_ecu_max_s": rounded(max(link, default=0.0)),
         "disengages": len(offs),
