@@ -71,7 +71,8 @@ class GatewayConfig:
     def __post_init__(self) -> None:
         if self.clock not in ("realtime", "lockstep"):
             raise ValueError(f"clock must be 'realtime' or 'lockstep', got {self.clock!r}")
-        if not (isinstance(self.bus_lost_s, int | float) and 0.1 <= self.bus_lost_s <= 3600):
+        lost = self.bus_lost_s
+        if isinstance(lost, bool) or not (isinstance(lost, int | float) and 0.1 <= lost <= 3600):
             raise ValueError(f"bus_lost_s must be in [0.1, 3600] s, got {self.bus_lost_s!r}")
 
 
@@ -207,6 +208,8 @@ class Gateway:
             except (can.CanError, OSError, ValueError) as exc:
                 log.error("gateway: CAN receive failed: %s; reconnecting", exc)
                 self._reconnect(str(exc))
+                if self.failed.is_set():
+                    return  # gave up: the token is withdrawn, the owner stops the gateway
                 continue
             if msg is not None:
                 self._events.put(_Event("can", msg, time.monotonic()))
