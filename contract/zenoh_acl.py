@@ -6,11 +6,13 @@ gets, beside its credentials, ingress rules for the three user names: a remote a
 `plant` may not put or delete any key another role owns, nor hold another role's liveliness
 token, nor serve the controller's queryables; likewise for `controller` and `gateway`. With a
 leaked password one can pose only as that role, never as another. Reading (subscribe, query,
-liveliness queries) stays open to every authenticated role."""
+liveliness queries) stays open to every authenticated role. Any other user of the dictionary
+(e.g. an `observer`) is a reader: it may put no key of any role."""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from typing import Any
 
 from contract.keys import KeySpace
@@ -39,12 +41,17 @@ def role_keys(keys: KeySpace) -> dict[str, dict[str, list[str]]]:
     }
 
 
-def role_access_control(keys: KeySpace) -> dict[str, Any]:
+def role_access_control(keys: KeySpace, readers: Iterable[str] = ()) -> dict[str, Any]:
     """The `access_control` block: default allow (links this session opened carry no user
-    name), and for each authenticated role a deny rule on everything the other roles own."""
+    name), and for each authenticated role a deny rule on everything the other roles own;
+    `readers` (other user names of the dictionary) are denied everything every role owns."""
     owned = role_keys(keys)
+    readers = sorted(set(readers) - set(ROLES))
+    subjects = [{"id": role, "usernames": [role]} for role in ROLES]
+    if readers:
+        subjects.append({"id": "readers", "usernames": readers})
     rules, policies = [], []
-    for role in ROLES:
+    for role in (*ROLES, "readers") if readers else ROLES:
         others = [r for r in ROLES if r != role]
         denied = [
             _rule(f"{role}-not-put", ["put", "delete"], _union(owned, others, "put")),
@@ -59,15 +66,15 @@ def role_access_control(keys: KeySpace) -> dict[str, Any]:
         "enabled": True,
         "default_permission": "allow",
         "rules": rules,
-        "subjects": [{"id": role, "usernames": [role]} for role in ROLES],
+        "subjects": subjects,
         "policies": policies,
     }
 
 
-def with_role_acl(config_json: str, keys: KeySpace) -> str:
+def with_role_acl(config_json: str, keys: KeySpace, readers: Iterable[str] = ()) -> str:
     """The JSON config with the role rules of `keys` as its access control."""
     config = json.loads(config_json)
-    config["access_control"] = role_access_control(keys)
+    config["access_control"] = role_access_control(keys, readers)
     return json.dumps(config)
 
 

@@ -66,3 +66,12 @@ def password_from(dictionary: Path, user: str) -> str:
         if sep and name == user and secret:
             return secret
     raise ContractError(f"user {user!r} has no password in {dictionary}")
+
+
+def users_in(dictionary: Path) -> list[str]:
+    """The user names of a `user:password` dictionary file (for the role rules' readers)."""
+    try:
+        lines = dictionary.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ContractError(f"cannot read the zenoh credentials file {dictionary}: {exc}") from exc
+    return [name for name, sep, _ in (line.partition(":") for line in lines) if sep and name]

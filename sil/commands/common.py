@@ -15,7 +15,7 @@ from contract import KeySpace, loopback
 from contract.errors import ContractError
 from contract.zenoh_acl import with_role_acl
 from contract.zenoh_config import ZenohEndpoints, with_auth
-from sil.credentials import password_from
+from sil.credentials import password_from, users_in
 
 if TYPE_CHECKING:
     from scenario import Scenario
@@ -86,7 +86,8 @@ def zenoh_config_text(args: argparse.Namespace) -> str | Path:
         raise ContractError("--auth-file needs --zenoh-user")
     secret = password_from(auth_file, args.zenoh_user)
     # With the role rules: a remote authenticated as one role cannot publish another's keys.
-    return with_role_acl(with_auth(text, args.zenoh_user, secret, str(auth_file)), key_space(args))
+    config = with_auth(text, args.zenoh_user, secret, str(auth_file))
+    return with_role_acl(config, key_space(args), readers=users_in(auth_file))
 
 
 def key_space(args: argparse.Namespace) -> KeySpace:

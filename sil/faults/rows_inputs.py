@@ -225,19 +225,22 @@ class GarbageHooks(CommandLog):
         if k != self.at_step:
             return True
         ports = list(context.components.spec.ports.values())
-        # An insider: a stranger without the run's credentials could not join at all.
-        insider = loopback(None, ports)
-        if context.components.spec.credentials is not None:
-            insider = context.components.spec.credentials.secure(insider, "plant")
-        with open_session(insider) as rogue:
-            keys = context.keys
-            targets = {"plant_state": keys.plant_state, "nmpc_cmd": keys.nmpc_cmd}
-            targets["ack"] = keys.gateway_ack
-            time.sleep(0.3)  # let the routes to every peer come up
-            for payload in self.bad:
-                rogue.put(targets[payload.target], payload.data)
-                self.sent += 1
-            time.sleep(0.3)
+        keys = context.keys
+        targets = {"plant_state": keys.plant_state, "nmpc_cmd": keys.nmpc_cmd}
+        targets["ack"] = keys.gateway_ack
+        # Insiders: a stranger without the run's credentials could not join at all, and each
+        # key takes puts only from the role that owns it (contract.zenoh_acl).
+        owners = {"plant_state": "plant", "nmpc_cmd": "controller", "ack": "gateway"}
+        for target, role in owners.items():
+            insider = loopback(None, ports)
+            if context.components.spec.credentials is not None:
+                insider = context.components.spec.credentials.secure(insider, role)
+            with open_session(insider) as rogue:
+                time.sleep(0.3)  # let the routes to every peer come up
+                for payload in (p for p in self.bad if p.target == target):
+                    rogue.put(targets[target], payload.data)
+                    self.sent += 1
+                time.sleep(0.3)
         return True
 
 

@@ -6,17 +6,22 @@ nmpc/cmd through."""
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 import zenoh
 
 from contract import KeySpace, loopback
+from contract.zenoh_config import with_auth
 from contract.zenoh_session import open_session
-from sil.credentials import RunCredentials
+from sil.commands.common import zenoh_config_text
+from sil.credentials import RunCredentials, password_from
 
 KEYS = KeySpace(vehicle_id="roles")
+SIL_DICTIONARY = Path(__file__).resolve().parents[2] / "config" / "zenoh" / "credentials.txt"
 
 
 def _wait_for(predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
@@ -84,3 +89,49 @@ def test_leaked_plant_password_cannot_pose_as_controller(
 
 def _bytes(sample: zenoh.Sample) -> bytes:
     return bytes(sample.payload.to_bytes())
+
+
+def test_other_dictionary_users_are_readers_through_the_cli_options(
+    free_port: Callable[[], int],
+) -> None:
+    """`--auth-file` with the SIL dictionary (users plant, controller, gateway, observer): the
+    observer sees the gateway's ecu/status but its command and token go nowhere."""
+    port = free_port()
+    args = argparse.Namespace(
+        zenoh_config=None, router=None, listen=port, connect=[], auth_file=SIL_DICTIONARY,
+        zenoh_user="gateway", prefix=KEYS.prefix, vehicle_id=KEYS.vehicle_id,
+    )  # fmt: skip
+    gateway = open_session(zenoh_config_text(args))
+    got: list[bytes] = []
+    alive: list[bool] = []
+    sub = gateway.declare_subscriber(KEYS.nmpc_cmd, lambda s: got.append(_bytes(s)))
+    live = gateway.liveliness().declare_subscriber(
+        KEYS.alive("controller"), lambda s: alive.append(True)
+    )
+    observer_config = with_auth(loopback(None, [port]), "observer", _password("observer"))
+    observer = open_session(observer_config)
+    try:
+        seen: list[bytes] = []
+        status = observer.declare_subscriber(KEYS.ecu_status, lambda s: seen.append(_bytes(s)))
+        assert _wait_for(lambda: len(list(observer.info.peers_zid())) == 1)
+        time.sleep(0.3)
+        token = observer.liveliness().declare_token(KEYS.alive("controller"))
+        observer.put(KEYS.nmpc_cmd, b"forged")
+
+        def status_seen() -> bool:  # the link works: the observer reads what the gateway puts
+            gateway.put(KEYS.ecu_status, b"status")
+            return bool(seen)
+
+        assert _wait_for(status_seen)
+        time.sleep(0.3)
+        assert got == [] and alive == []
+        del status, token
+    finally:
+        sub.undeclare()
+        live.undeclare()
+        observer.close()
+        gateway.close()
+
+
+def _password(user: str) -> str:
+    return password_from(SIL_DICTIONARY, user)
