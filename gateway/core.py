@@ -211,6 +211,10 @@ class GatewayCore:
                 self._reject_state(frame.reason)
             return None
         if isinstance(frame, EcuSession):
+            if frame.token != self.session and self.session != NO_SESSION:
+                # A new token is a restarted ECU: its counters start afresh (both frames).
+                for check in self._ecu_counters.values():
+                    check.resync()
             if self._counter_ok(now, "session", frame.counter):
                 self._on_session(now, frame.token)
             return None

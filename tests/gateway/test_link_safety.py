@@ -442,3 +442,23 @@ def test_an_acknowledge_without_a_fault_or_while_in_fault_changes_nothing() -> N
     assert not rules.acknowledge(0.0) and rules.exit_code == "none"
     rules.bus_lost(0.0)
     assert not rules.acknowledge(0.1) and rules.exit_code == "can_timeout"  # still in fault
+
+
+def test_an_ecu_restarted_within_its_timeout_is_heard_at_its_first_frames() -> None:
+    """The restarted ECU's counters start at 0 wherever the old ones were: its new token resets
+    both checks, so neither its first EcuSession nor its first ArticulatedState is refused."""
+    core = GatewayCore()
+    old = EcuFrames()
+    for k in range(7):  # counters at 7, far from 0
+        old.report(core, 0.1 * k, "engaged")
+    assert core.session == SESSION and core.counts.state_rejected == 0
+    new = EcuFrames(token=SESSION + 1)
+    core.on_frame(0.75, new.session())
+    assert core.session == SESSION + 1 and core.counts.ecu_sessions == 2
+    status = core.on_frame(0.8, new.state("off"))
+    assert status is not None and status.state == "off"
+    assert core.counts.state_rejected == 0
+    # the same token again with a jumping counter is still refused
+    new._counters["session"] = 9
+    core.on_frame(0.85, new.session())
+    assert core.counts.state_rejected == 1

@@ -72,9 +72,10 @@ def test_plant_ecu_gateway_loop_over_vcan(gateway_process, ecu):
 
 
 def _status_count(controller: Controller) -> int:
-    """ArticulatedState frames the gateway has decoded, as its last ecu/status says."""
+    """ArticulatedState frames the gateway has accepted (one ecu/status each, numbered) and
+    frames it rejected, as its last ecu/status says."""
     status = controller.last_status()
-    return -1 if status is None else status.frames_ok + status.frames_rejected
+    return -1 if status is None else status.seq + status.frames_rejected
 
 
 def _foreign_frames() -> list[can.Message]:
@@ -90,11 +91,6 @@ def _foreign_frames() -> list[can.Message]:
     ]
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="issue 11 open: in the one-CPU VM the ECU drops to off (StopReason command_timeout) "
-    "during the foreign-traffic phase with no gateway warning; not reproduced on the host",
-)
 def test_foreign_traffic_and_a_flood_do_not_reach_or_disturb_the_gateway(
     gateway_process, ecu, raw_bus
 ):
@@ -127,9 +123,12 @@ def test_foreign_traffic_and_a_flood_do_not_reach_or_disturb_the_gateway(
     )
     assert ecu.counts.frames_rejected == 0  # no bad CRC, repeated or jumping counter, all along
     status = controller.last_status()
-    # The gateway's Python received exactly our ArticulatedState frames: no error, FD or
-    # foreign frame got through the kernel filter (each would be counted, as rejected).
-    assert (status.frames_ok, status.frames_rejected) == (ecu.counts.state_frames_sent, 0), status
+    # The gateway's Python received exactly our frames: no error, FD or foreign frame got
+    # through the kernel filter (each would be counted, as rejected). The last ecu/status went
+    # out on the last ArticulatedState, before the EcuSession the ECU sends after each one.
+    ours = ecu.counts.state_frames_sent + ecu.counts.session_frames_sent - 1
+    assert status.seq == ecu.counts.state_frames_sent, status
+    assert (status.frames_ok, status.frames_rejected) == (ours, 0), (status, ecu.counts)
     assert filter_matches(CODEC.state.frame_id)  # the filter sits in the kernel (CAN_RAW_FILTER)
 
 
