@@ -479,9 +479,27 @@ def _run_loop(
     finally:
         loop.wall_s = time.perf_counter() - start
         progress.close()
-    if loop.exit_reason == "completed" and loop.records and not engaged_once:
-        loop.exit_reason = "never_engaged"  # the ECU never drove the vehicle: no success
+    if loop.exit_reason == "completed" and loop.records:
+        loop.exit_reason = end_verdict(loop.records)
     return loop
+
+
+COMMANDS_LOST = "remote_command_timeout"  # the ECU's exit code when the command stream stopped
+
+
+def end_verdict(records: list) -> str:
+    """The exit reason of a run that ran all its steps (docs/running.md, "Exit reasons").
+
+    `completed` needs the ECU to have driven the vehicle, and not to have been left disengaged
+    for good because the controller's commands stopped: if the last step finds the ECU not
+    engaged with exit code remote_command_timeout (and it did not re-engage before the end),
+    the run ends with that code, as it would have after DISENGAGED_STOP_S at rest."""
+    if not any(r.applied.engaged for r in records):
+        return "never_engaged"  # the ECU never drove the vehicle: no success
+    last = records[-1].applied
+    if not last.engaged and last.exit_code == COMMANDS_LOST:
+        return COMMANDS_LOST
+    return "completed"
 
 
 def _reference_error(record: object, reference: ReferencePath, k: int) -> float:
