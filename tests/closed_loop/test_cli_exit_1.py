@@ -1,0 +1,64 @@
+"""Exit code 1 on real failures (docs/running.md, "Exit reasons"): a run that ended early, a fault
+row that failed. Everything written until then is kept, and metrics.json / faults.json say why.
+
+The failure is the plant's own: a scenario whose plant allows a hitch angle of only 0.02 rad,
+started 1 m off the path, so the FMU refuses a step (jackknife) within the first second."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from sil.cli import main
+
+STEPS = 40
+JACKKNIFE_SCENARIO = """\
+name = "jackknife"
+[path]
+points = [[0, 0], [30, 0]]
+crs = "local"
+v_straight = 1.5
+[start]
+offset_m = 1.0
+[plant]
+parameters = { beta_max = 0.02 }
+"""
+
+
+@pytest.fixture(scope="module")
+def jackknife(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("scenario") / "jackknife.toml"
+    path.write_text(JACKKNIFE_SCENARIO)
+    return path
+
+
+def test_run_exits_1_when_the_fmu_refuses_mid_run_and_keeps_its_outputs(
+    tmp_path: Path, jackknife: Path, capsys: pytest.CaptureFixture
+) -> None:
+    out = tmp_path / "run"
+    args = ["run", "--scenario", str(jackknife), "--steps", str(STEPS), "--no-progress"]
+    assert main([*args, "--out", str(out)]) == 1
+    metrics = json.loads((out / "metrics.json").read_text())
+    reason = metrics["exit"]["reason"]
+    assert reason.startswith("fmu_error: fmi2DoStep failed") and "jackknife" in reason, reason
+    steps = metrics["steps"]
+    assert 0 < steps < STEPS  # ended early, at the refused step
+    assert len((out / "trajectory.csv").read_text().splitlines()) == steps + 1  # + header
+    for name in ("run.mcap", "can.log", "can.blf", "report.md"):
+        assert (out / name).stat().st_size > 0, name
+    assert "fmu_error" in (out / "report.md").read_text()
+    assert json.loads(capsys.readouterr().out.splitlines()[-1])["exit"]["reason"] == reason
+
+
+def test_faults_exits_1_when_a_row_fails_and_says_why(tmp_path: Path, jackknife: Path) -> None:
+    """fmu-bad-input expects the FMU to refuse its NaN at step 25; on this plant the FMU refuses
+    a jackknife before that, so the row fails for a reason faults.json shows."""
+    out = tmp_path / "faults"
+    args = ["faults", "--scenario", str(jackknife), "--only", "fmu-bad-input"]
+    assert main([*args, "--out", str(out)]) == 1
+    [row] = json.loads((out / "faults.json").read_text())
+    assert row["passed"] is False
+    assert "jackknife" in row["observed"]["run_exit"] and row["observed"]["steps_kept"] < 25
+    assert row["observed"]["metrics_written"] is True
