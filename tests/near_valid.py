@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import copy
 import json
+from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 Path = tuple[str | int, ...]
@@ -91,3 +94,22 @@ def near_valid(draw: st.DrawFn, valid: dict[str, Any]) -> Perturbation:
         current[value] = 0.0
         path = (*path, value)
     return Perturbation(_dump(obj), path, kind, value)
+
+
+def counted(
+    strategy: st.SearchStrategy[Any],
+    check: Callable[[Any, Counter[str]], None],
+    max_examples: int,
+) -> Counter[str]:
+    """Run `check(example, outcomes)` on `max_examples` examples of `strategy` and return the
+    outcomes it counted. Derandomized and without an example database: the counts are the same
+    on every run, so a fuzz test can assert that each branch it names was reached."""
+    outcomes: Counter[str] = Counter()
+
+    @settings(max_examples=max_examples, deadline=None, database=None, derandomize=True)
+    @given(strategy)
+    def one(example: Any) -> None:
+        check(example, outcomes)
+
+    one()
+    return outcomes

@@ -14,7 +14,7 @@ import json_strategies
 import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
-from near_valid import Perturbation, near_valid
+from near_valid import Perturbation, counted, near_valid
 
 from contract import (
     Command,
@@ -84,12 +84,7 @@ def _check_accepted(message: Any, kind: type) -> None:
 
 @pytest.mark.parametrize("kind", list(VALID), ids=lambda k: k.TYPE)
 def test_near_valid_payloads_are_accepted_whole_or_refused_naming_the_field(kind: type) -> None:
-    valid = json.loads(encode(VALID[kind]))
-    outcomes: Counter[str] = Counter()
-
-    @settings(max_examples=250, deadline=None, database=None, derandomize=True)
-    @given(near_valid(valid))
-    def one(p: Perturbation) -> None:
+    def one(p: Perturbation, outcomes: Counter[str]) -> None:
         try:
             message = decode(p.text.encode(), kind)
         except ContractError as exc:
@@ -102,7 +97,7 @@ def test_near_valid_payloads_are_accepted_whole_or_refused_naming_the_field(kind
         outcomes[outcome] += 1
         outcomes[p.kind] += 1
 
-    one()
+    outcomes = counted(near_valid(json.loads(encode(VALID[kind]))), one, max_examples=250)
     # Both branches were reached, and most perturbations are refusals that name their field.
     assert outcomes["accepted"] >= 10, outcomes
     assert outcomes["refused, names the field"] >= 100, outcomes

@@ -12,7 +12,7 @@ import can
 import json_strategies
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
-from near_valid import near_valid
+from near_valid import counted, near_valid
 
 from contract import Command, ContractError, GatewayAck, decode, encode
 from gateway.codec import CanCodec
@@ -128,16 +128,12 @@ def command_streams(draw: st.DrawFn) -> list[bytes]:
 
 
 def test_garbage_commands_never_put_an_engaged_frame_on_the_bus() -> None:
-    outcomes: Counter[str] = Counter()
-
-    @settings(max_examples=200, deadline=None, database=None, derandomize=True)
-    @given(command_streams())
-    def one(payloads: list[bytes]) -> None:
+    def one(payloads: list[bytes], outcomes: Counter[str]) -> None:
         before = outcomes["engaged frames"]
         _feed(payloads, outcomes)
         event("an engaged frame sent" if outcomes["engaged frames"] > before else "only off")
 
-    one()
+    outcomes = counted(command_streams(), one, max_examples=200)
     # Every branch reached: refused garbage, refused decoded commands, engaged frames.
     assert outcomes["undecodable"] >= 100, outcomes
     assert outcomes["decoded, refused"] >= 5, outcomes

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 
@@ -35,6 +36,15 @@ def fmi2_callbacks(log: Logged) -> fmi2CallbackFunctions:
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(logger)
     return callbacks
+
+
+def status_of(call) -> int:
+    """The FMI status of a call fmpy turns into an exception."""
+    try:
+        call()
+    except FMICallException as exc:
+        return exc.status
+    return 0
 
 
 class Fmi2:

@@ -6,14 +6,13 @@ from __future__ import annotations
 
 import ctypes
 import math
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, fmi2EventInfo
-from raw_fmu import Fmi2, Fmi3
+from raw_fmu import Fmi2, Fmi3, status_of
 
 from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError, FmuPlant
@@ -22,14 +21,6 @@ LIMIT = math.radians(60)
 SPIN = {"beta_max": 100.0}  # this manoeuvre spins the trailer round: kinematics only
 # the manoeuvre: both joints run into their limits, then back out
 MANOEUVRE = [(6.0, (1.5, 0.3, 0.4)), (3.0, (1.5, -0.3, -0.4))]
-
-
-def status_of(call) -> int:
-    try:
-        call()
-    except FMICallException as exc:
-        return exc.status
-    return 0
 
 
 def drive(params: dict[str, float], dt: float = 0.1) -> dict[str, float]:
@@ -282,13 +273,6 @@ def test_fmi3_a_saved_state_restarts_an_instance_an_error_terminated() -> None:
         fmu.freeFMUState(saved)
     finally:
         fmu3.close()
-
-
-@pytest.fixture
-def me() -> Iterator[Fmi2]:
-    fmu = Fmi2(fmu_path(2), FMU2Model)
-    yield fmu
-    fmu.close()
 
 
 def test_a_co_simulation_state_is_refused_by_model_exchange(me: Fmi2) -> None:

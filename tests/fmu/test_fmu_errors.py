@@ -11,32 +11,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
-    FMU2Model,
     FMU2Slave,
     fmi2EventInfo,
 )
-from raw_fmu import Fmi2, Fmi3, Logged, fmi2_callbacks
+from raw_fmu import Fmi2, Fmi3, Logged, fmi2_callbacks, status_of
 
 from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError, FmuPlant
 
 NAN, INF = math.nan, math.inf
-
-
-@pytest.fixture
-def cs() -> Iterator[Fmi2]:
-    fmu = Fmi2(fmu_path(2))
-    yield fmu
-    fmu.close()
-
-
-@pytest.fixture
-def me() -> Iterator[Fmi2]:
-    fmu = Fmi2(fmu_path(2), FMU2Model)
-    yield fmu
-    fmu.close()
 
 
 # ------------------------------------------------------------------ call sequence
@@ -268,15 +252,6 @@ def cs3() -> Iterator[Fmi3]:
     fmu = Fmi3()
     yield fmu
     fmu.close()
-
-
-def status_of(call) -> int:
-    """The FMI status of a call fmpy turns into an exception."""
-    try:
-        call()
-    except FMICallException as exc:
-        return exc.status
-    return 0
 
 
 def test_fmi3_an_error_terminates_the_instance_until_reset(cs3: Fmi3) -> None:

@@ -10,42 +10,19 @@ import re
 import shutil
 import subprocess
 import zipfile
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2EventInfo
-from raw_fmu import Fmi2, Fmi3, Logged, fmi2_callbacks
+from fmpy.fmi2 import FMU2Slave, fmi2EventInfo
+from raw_fmu import Fmi2, Fmi3, Logged, fmi2_callbacks, status_of
 
 from sil.fmu_locator import fmu_path
 
 REPO = Path(__file__).resolve().parents[2]
 FMI2_ERROR, FMI2_DISCARD = 3, 2
-
-
-def status_of(call) -> int:
-    try:
-        call()
-    except FMICallException as exc:
-        return exc.status
-    return 0
-
-
-@pytest.fixture
-def cs() -> Iterator[Fmi2]:
-    fmu = Fmi2(fmu_path(2))
-    yield fmu
-    fmu.close()
-
-
-@pytest.fixture
-def me() -> Iterator[Fmi2]:
-    fmu = Fmi2(fmu_path(2), FMU2Model)
-    yield fmu
-    fmu.close()
 
 
 # ------------------------------------------------------------------ stop time
