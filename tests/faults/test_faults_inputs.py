@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import json
 import os
 from pathlib import Path
 
@@ -15,6 +17,12 @@ def test_solver_failures_give_fallback_then_a_controlled_stop(tmp_path: Path) ->
     transient, persistent = rows_inputs.nmpc_failure(tmp_path, steps=90)
     assert transient.passed, transient.observed
     assert persistent.passed, persistent.observed
+    # timing.failures counts this run's non-tracking commands (fallbacks, then the stop)
+    with (tmp_path / "trajectory.csv").open() as file:
+        modes = [row["mode"] for row in csv.DictReader(file)]
+    non_track = sum(mode not in ("track", "missing") for mode in modes)
+    assert non_track >= len(rows_inputs.TRANSIENT_CALLS) + 5, modes
+    assert json.loads((tmp_path / "metrics.json").read_text())["timing"]["failures"] == non_track
 
 
 def test_garbage_zenoh_payloads_are_rejected_and_the_loop_keeps_running(tmp_path: Path) -> None:
