@@ -22,7 +22,11 @@ from contract import (
     decode,
     encode,
 )
+from contract.fields import plain_json
+from contract.measurement import Reading
 from contract.messages import MAX_ANGLE, MAX_POSITION
+from contract.zenoh_config import loopback, with_auth
+from contract.zenoh_session import config_from
 
 STATE = (1.0, 2.0, 0.3, 0.1, -0.05, 0.2)
 CMD = Command(3, 0.3, (1.0, 0.0, 0.0))
@@ -128,3 +132,66 @@ def test_an_unreadable_integer_is_refused_with_the_parser_reason_first() -> None
     with pytest.raises(ContractError, match="cannot be read: Exceeds the limit") as refused:
         decode(payload, Command)
     assert "set_int_max_str_digits" not in str(refused.value)
+
+
+@pytest.mark.parametrize("version", [0, 2, -1])
+def test_only_version_1_is_spoken(version: int) -> None:
+    with pytest.raises(ContractError, match=f"unsupported command version {version}"):
+        decode(_with(CMD, version=version), Command)
+
+
+def test_ecu_status_frame_counts_default_to_zero() -> None:
+    obj = json.loads(encode(EcuStatus(9, 0.9, "engaged", "none", 0.1, 0.0, 1.5, 40, 2)))
+    obj.pop("frames_ok")
+    obj.pop("frames_rejected")
+    status = decode(json.dumps(obj).encode(), EcuStatus)
+    assert (status.frames_ok, status.frames_rejected) == (0, 0)
+    built = EcuStatus(9, 0.9, "engaged", "none", 0.1, 0.0, 1.5)  # the dataclass defaults too
+    assert (built.frames_ok, built.frames_rejected) == (0, 0)
+
+
+def test_clamped_signal_names_up_to_64_characters() -> None:
+    ack = GatewayAck(7, 0.7, 3, (), {})
+    assert decode(_with(ack, clamped=["c" * 64]), GatewayAck).clamped == ("c" * 64,)
+    with pytest.raises(ContractError, match="'clamped' must be a string of at most 64"):
+        decode(_with(ack, clamped=["c" * 65]), GatewayAck)
+
+
+def test_plain_json_allows_exactly_a_million_values() -> None:
+    assert len(plain_json([0] * 999_999, "x")) == 999_999  # + the list itself: 10^6 values
+    with pytest.raises(ContractError, match="'x' has more than 1000000 values"):
+        plain_json([0] * 1_000_000, "x")
+
+
+def _reading(**changes: Any) -> dict[str, Any]:
+    return {**Reading("gnss", 0.1, {"x": 1.0}, {"x": 0.02}).to_payload(), **changes}
+
+
+@pytest.mark.parametrize("part", ["values", "std"])
+def test_reading_maps_hold_up_to_8_names_of_up_to_32_characters(part: str) -> None:
+    eight = {f"k{i}": 0.1 for i in range(8)}
+    assert len(getattr(Reading.from_payload(_reading(**{part: eight}), "r"), part)) == 8
+    with pytest.raises(ContractError, match=f"'r.{part}' must be an object of"):
+        Reading.from_payload(_reading(**{part: {**eight, "k8": 0.1}}), "r")
+    long_name = {"n" * 32: 0.1}
+    assert Reading.from_payload(_reading(**{part: long_name}), "r")
+    with pytest.raises(ContractError, match=f"'r.{part} key' must be a string of at most 32"):
+        Reading.from_payload(_reading(**{part: {"n" * 33: 0.1}}), "r")
+
+
+@pytest.mark.parametrize(
+    ("user", "password"), [("", "pw"), ("controller", ""), ("a:b", "pw"), ("controller", "p:w")]
+)
+def test_zenoh_credentials_must_be_non_empty_without_colons(user: str, password: str) -> None:
+    with pytest.raises(ContractError, match="must be a non-empty string without ':'"):
+        with_auth(loopback(7447), user, password)
+
+
+def test_a_client_needs_no_listen_endpoints_a_peer_does() -> None:
+    """(allow_remote: zenoh's own defaults are not loopback, the point here is the listen rule.)"""
+    client = json.loads(loopback(None, [7447], mode="client"))
+    client.pop("listen")
+    config_from(json.dumps(client), allow_remote=True)  # accepted: a client only connects
+    peer = {**client, "mode": "peer"}
+    with pytest.raises(ContractError, match="explicit listen/endpoints"):
+        config_from(json.dumps(peer), allow_remote=True)
