@@ -1,13 +1,17 @@
-"""The gateway core's ISO 11783 frames where mutation testing found them unguarded: the heartbeat
-sequence over many cycles, and one GSC, MSSC and heartbeat per ISO cycle carrying the command."""
+"""The gateway core where mutation testing found it unguarded: the ISO 11783 heartbeat sequence
+over many cycles, one GSC, MSSC and heartbeat per ISO cycle carrying the command, an immutable
+config, and the ECU timeout of an ECU heard only by its session frame."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import pytest
 from link_frames import CODEC, session_core
 
 from contract import Command
-from gateway.frames import GuidanceCommand, Heartbeat, SpeedCommand
+from gateway.core import CoreConfig
+from gateway.frames import NO_SESSION, GuidanceCommand, Heartbeat, SpeedCommand
 
 TS = 0.1  # lockstep commands, one per ISO cycle (iso_cycle_s = 0.1)
 
@@ -40,3 +44,21 @@ def test_every_iso_cycle_has_one_gsc_mssc_and_heartbeat(v_f: float, direction: s
         [speed] = [f for f in frames if isinstance(f, SpeedCommand)]
         assert speed.speed == pytest.approx(abs(v_f), abs=1e-3)
         assert speed.direction == direction
+
+
+def test_core_config_is_immutable() -> None:
+    config = CoreConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.command_timeout_s = 10.0  # type: ignore[misc]
+
+
+def test_an_ecu_heard_only_by_its_session_times_out_once() -> None:
+    """No ArticulatedState yet, only EcuSession: its silence is an ECU timeout all the same."""
+    core = session_core(CoreConfig(ecu_timeout_s=0.5))
+    assert core.ecu is None and core.session != NO_SESSION
+    core.cycle(0.4)
+    assert core.counts.ecu_timeouts == 0
+    core.cycle(0.6)
+    core.cycle(0.7)
+    assert core.session == NO_SESSION and core.counts.ecu_timeouts == 1
+    assert "no valid frame from the ECU for 0.5 s" in core.last_error
