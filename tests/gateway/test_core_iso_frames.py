@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from link_frames import CODEC, session_core
+from link_frames import CODEC, EcuFrames, session_core
 
 from contract import Command
 from gateway.core import CoreConfig
@@ -62,3 +62,24 @@ def test_an_ecu_heard_only_by_its_session_times_out_once() -> None:
     core.cycle(0.7)
     assert core.session == NO_SESSION and core.counts.ecu_timeouts == 1
     assert "no valid frame from the ECU for 0.5 s" in core.last_error
+
+
+def test_only_a_new_session_token_is_an_ecu_restart() -> None:
+    ecu = EcuFrames()
+    core = session_core(ecu=ecu)
+    core.on_frame(0.05, ecu.session())  # the same token again: nothing happened
+    assert core.last_error in (None, "") and core.counts.ecu_sessions == 1
+    ecu.token = 0x0BADF00D  # the ECU restarted (its counters go on)
+    core.on_frame(0.1, ecu.session())
+    assert core.session == 0x0BADF00D and core.counts.ecu_sessions == 2
+    assert "ECU announced a new session" in core.last_error
+
+
+def test_a_lockstep_command_on_time_is_no_deadline_miss_a_late_one_is() -> None:
+    core = session_core()
+    core.set_alive(0.0, True)
+    core.on_command(0.0, Command(seq=0, t=0.0, u=(1.0, 0.0, 0.0)), lockstep=True)
+    core.on_command(0.1, Command(seq=1, t=0.1, u=(1.0, 0.0, 0.0)), lockstep=True)
+    assert core.counts.deadline_misses == 0
+    core.on_command(0.25, Command(seq=2, t=0.2, u=(1.0, 0.0, 0.0)), lockstep=True)  # 50 ms late
+    assert core.counts.deadline_misses == 1
