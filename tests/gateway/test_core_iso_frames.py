@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from link_frames import CODEC, EcuFrames, session_core
+from link_frames import CODEC, EcuFrames, commands_in, session_core
 
 from contract import Command
 from gateway.core import CoreConfig
@@ -83,3 +83,26 @@ def test_a_lockstep_command_on_time_is_no_deadline_miss_a_late_one_is() -> None:
     assert core.counts.deadline_misses == 0
     core.on_command(0.25, Command(seq=2, t=0.2, u=(1.0, 0.0, 0.0)), lockstep=True)  # 50 ms late
     assert core.counts.deadline_misses == 1
+
+
+def test_off_frames_are_counted_and_only_they() -> None:
+    core = session_core()
+    core.set_alive(0.0, True)
+    emissions = [core.on_command(0.0, Command(seq=0, t=0.0, u=(1.0, 0.0, 0.0)), lockstep=True)]
+    assert [f.mode for f in commands_in(emissions[0])] == ["off", "armed", "engaged"]
+    assert core.counts.off_frames == 1
+    emissions.append(core.set_alive(0.1, False))  # the controller is gone: off at once
+    emissions += [core.cycle(0.05 * k) for k in range(3, 7)]
+    modes = [f.mode for e in emissions for f in commands_in(e)]
+    assert modes.count("off") == core.counts.off_frames >= 3, modes
+
+
+def test_after_an_ecu_silence_its_counters_start_afresh() -> None:
+    """A rebooted ECU counts from 0 again: after its timeout the gateway resyncs, not refuses."""
+    ecu = EcuFrames()
+    core = session_core(CoreConfig(ecu_timeout_s=0.5), ecu=ecu)
+    for k in range(1, 6):
+        core.on_frame(0.05 * k, ecu.state("off"))
+    rebooted = EcuFrames()  # counters from 0: a jump backwards from the old ECU's 5
+    core.on_frame(1.5, rebooted.state("off"))
+    assert core.ecu is not None and core.counts.state_rejected == 0, core.last_error
