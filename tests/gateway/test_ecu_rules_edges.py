@@ -4,6 +4,7 @@ object, and the SIL operator's acknowledge delay."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -111,3 +112,61 @@ def test_the_operator_model_acknowledges_exactly_after_its_delay() -> None:
     s.send("off")  # at fault + 0.5 s
     assert not rules.fault_pending and rules.exit_code == "none"
     assert rules.counts.acknowledged == 1
+
+
+def test_an_engage_sequence_of_another_session_is_refused_as_bad_crc() -> None:
+    """The codec folds the token into the CRC; a frame built by hand is refused here too."""
+    rules = EcuRules(EcuRulesConfig(session_token=0x5EED1234))
+    s = Stream(rules)
+    s.send("off", session=0x1234)  # off needs no session
+    s.send("armed", session=0x1234)
+    assert (rules.state, rules.exit_code, rules.counts.rejected) == ("fault", "bad_crc", 1)
+
+
+def _reengaged(v_f: float) -> tuple[EcuRules, Stream]:
+    """Engaged at v_f, disengaged and at rest, acknowledged, engaged again: ramping from 0."""
+    rules = EcuRules()
+    s = Stream(rules)
+    s.engage(v_f)
+    rules.update(s.t)
+    s.send("off")
+    for _ in range(20):  # 1 s at 5 m/s^2: at rest
+        s.t += TS
+        rules.update(s.t)
+    s.engage(v_f)
+    return rules, s
+
+
+@pytest.mark.parametrize("v_f", [1.5, -1.5])
+def test_after_a_re_engage_speed_rises_at_v_f_accel_either_way(v_f: float) -> None:
+    rules, s = _reengaged(v_f)
+    speeds = []
+    for _ in range(4):
+        speeds.append(rules.update(s.t).v_f)
+        s.send("engaged", v_f)
+    step = math.copysign(EcuRulesConfig().v_f_accel * TS, v_f)  # one frame period per update
+    assert 0 < speeds[0] / v_f < 0.25
+    assert [b - a for a, b in itertools.pairwise(speeds)] == pytest.approx([step] * 3, abs=1e-9)
+
+
+def test_a_falling_command_after_a_re_engage_is_followed_at_once() -> None:
+    rules, s = _reengaged(1.5)
+    rules.update(s.t)
+    s.send("engaged", 1.5)
+    rising = rules.update(s.t).v_f
+    assert 0 < rising < 1.0  # still ramping
+    s.send("engaged", 0.0)  # stop: no ramp down at the rise rate
+    assert rules.update(s.t).v_f == 0.0
+
+
+def test_a_reversal_while_ramping_is_a_rise_from_the_applied_speed() -> None:
+    """Ramping up past +0.3 m/s, commanded -0.3: smaller in size, but a change of sign, so
+    rate-limited from the applied speed, never a jump to the command."""
+    rules, s = _reengaged(1.0)
+    before = rules.update(s.t).v_f
+    while before < 0.4:
+        s.send("engaged", 1.0)
+        before = rules.update(s.t).v_f
+    s.send("engaged", -0.3)
+    after = rules.update(s.t).v_f
+    assert after == pytest.approx(before - EcuRulesConfig().v_f_accel * TS)
