@@ -4,6 +4,7 @@ text lengths, defaults of optional fields, and what a refusal message names."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from typing import Any
@@ -23,7 +24,7 @@ from contract import (
     encode,
 )
 from contract.fields import plain_json
-from contract.measurement import Reading
+from contract.measurement import Measurement, Reading
 from contract.messages import MAX_ANGLE, MAX_POSITION
 from contract.zenoh_config import loopback, with_auth
 from contract.zenoh_session import config_from
@@ -195,3 +196,38 @@ def test_a_client_needs_no_listen_endpoints_a_peer_does() -> None:
     peer = {**client, "mode": "peer"}
     with pytest.raises(ContractError, match="explicit listen/endpoints"):
         config_from(json.dumps(peer), allow_remote=True)
+
+
+@pytest.mark.parametrize(
+    "message",
+    [CMD, PLAN, SolveReply(False, None, None, ""), EcuStatus(9, 0.9, "off", "none", 0.0, 0.0, 0.0)],
+    ids=lambda m: type(m).__name__,
+)
+def test_messages_are_immutable(message: Any) -> None:
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        message.t = 1.0
+
+
+def test_a_plan_has_one_more_state_row_than_input_rows() -> None:
+    plan = Plan(3, 0.3, 0.1, (STATE,) * 4, ((1.0, 0.0, 0.0),) * 3)
+    assert decode(encode(plan), Plan) == plan
+    with pytest.raises(ContractError, match="one more state row"):
+        decode(encode(Plan(3, 0.3, 0.1, (STATE,) * 6, ((1.0, 0.0, 0.0),) * 3)), Plan)
+
+
+def test_the_measurement_layout_is_1_and_unknown_reading_keys_are_named_five() -> None:
+    reading = Reading("gnss", 0.1, {"x": 1.0}, {"x": 0.02})
+    payload = Measurement(4, 0.4, (reading,)).to_payload()
+    assert payload["layout"] == 1  # what every peer speaks; a change must be a new version
+    assert Measurement.from_payload(payload) == Measurement(4, 0.4, (reading,))
+    keys = {f"z{i}": 0 for i in range(7)}
+    with pytest.raises(ContractError) as refused:
+        Reading.from_payload({**reading.to_payload(), **keys}, "r")
+    assert str(refused.value).endswith(str([f"z{i}" for i in range(5)]))
+
+
+def test_integers_of_30_digits_or_more_are_named_by_their_size() -> None:
+    with pytest.raises(ContractError, match="too large: 31-digit integer"):
+        plain_json([10**30], "x")
+    with pytest.raises(ContractError, match=f"too large: {10**29}"):
+        plain_json([10**29], "x")
