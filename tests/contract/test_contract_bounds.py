@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 from typing import Any
 
 import pytest
@@ -24,9 +25,9 @@ from contract import (
     encode,
 )
 from contract.fields import plain_json
-from contract.measurement import Measurement, Reading
+from contract.measurement import Measurement, Reading, StateEstimate
 from contract.messages import MAX_ANGLE, MAX_POSITION
-from contract.zenoh_config import loopback, with_auth
+from contract.zenoh_config import ZenohEndpoints, loopback, with_auth
 from contract.zenoh_session import config_from
 
 STATE = (1.0, 2.0, 0.3, 0.1, -0.05, 0.2)
@@ -231,3 +232,45 @@ def test_integers_of_30_digits_or_more_are_named_by_their_size() -> None:
         plain_json([10**30], "x")
     with pytest.raises(ContractError, match=f"too large: {10**29}"):
         plain_json([10**29], "x")
+
+
+@pytest.mark.parametrize(("port", "ok"), [(1, True), (65535, True), (0, False), (65536, False)])
+def test_ports_are_1_to_65535(port: int, ok: bool) -> None:
+    if ok:
+        assert f"127.0.0.1:{port}" in loopback(port, [port])
+    else:
+        with pytest.raises(ContractError, match=re.escape("port must be an integer in 1..65535")):
+            loopback(port)
+
+
+@pytest.mark.parametrize("endpoint", ["127.0.0.1:7447", 7447, None])
+def test_endpoints_must_name_their_protocol(endpoint: object) -> None:
+    with pytest.raises(ContractError, match=re.escape("must look like tcp/127.0.0.1:7447")):
+        ZenohEndpoints(connect=(endpoint,))  # type: ignore[arg-type]
+
+
+def test_an_out_of_range_integer_is_shown_as_it_is() -> None:
+    with pytest.raises(ContractError, match=r"'seq'.*-1"):
+        decode(_with(CMD, seq=-1), Command)
+
+
+def test_applied_inputs_default_to_zero() -> None:
+    assert PlantState(1, 0.1, STATE).u_applied == (0.0, 0.0, 0.0)
+    obj = json.loads(encode(PlantState(1, 0.1, STATE, (1.0, 0.0, 0.0))))
+    obj.pop("u_applied")
+    assert decode(json.dumps(obj).encode(), PlantState).u_applied == (0.0, 0.0, 0.0)
+    assert Measurement(4, 0.4, ()).u_applied == (0.0, 0.0, 0.0)
+
+
+def test_reading_values_are_bounded_at_1e7() -> None:
+    assert Reading.from_payload(_reading(values={"x": 1e7}), "r").values["x"] == 1e7
+    with pytest.raises(ContractError, match=re.escape("'r.values.x'")):
+        Reading.from_payload(_reading(values={"x": 10_000_000.5}), "r")
+
+
+def test_estimate_rejection_counts_have_names_of_up_to_32_characters() -> None:
+    estimate = StateEstimate(3, 0.3, 0.3, 0.2, STATE, (0.01,) * 6, 2, {"r" * 32: 1})
+    assert StateEstimate.from_payload(estimate.to_payload()) == estimate
+    long_name = {**estimate.to_payload(), "rejected": {"r" * 33: 1}}
+    with pytest.raises(ContractError, match="'rejected key' must be a string of at most 32"):
+        StateEstimate.from_payload(long_name)
