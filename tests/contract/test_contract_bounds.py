@@ -21,6 +21,7 @@ from contract import (
     Plan,
     PlantState,
     SolveReply,
+    SolveRequest,
     decode,
     encode,
 )
@@ -274,3 +275,30 @@ def test_estimate_rejection_counts_have_names_of_up_to_32_characters() -> None:
     long_name = {**estimate.to_payload(), "rejected": {"r" * 33: 1}}
     with pytest.raises(ContractError, match="'rejected key' must be a string of at most 32"):
         StateEstimate.from_payload(long_name)
+
+
+def test_digit_counts_are_exact_for_odd_and_even_estimates() -> None:
+    with pytest.raises(ContractError, match="too large: 32-digit integer"):
+        plain_json([10**31], "x")
+
+
+def test_solve_request_u_prev_defaults_to_zero() -> None:
+    request = SolveRequest(STATE, (0.5, 0.0, 0.0), 4, (STATE,) * 2)
+    obj = json.loads(encode(request))
+    obj.pop("u_prev")
+    assert decode(json.dumps(obj).encode(), SolveRequest).u_prev == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(("clamped", "counts"), [("v_f", {}), ([], [1]), ("v_f", [1])])
+def test_an_ack_needs_a_clamped_list_and_a_counts_object(clamped: Any, counts: Any) -> None:
+    with pytest.raises(ContractError, match="clamped must be a list, counts an object"):
+        decode(_with(GatewayAck(7, 0.7, 3, (), {}), clamped=clamped, counts=counts), GatewayAck)
+
+
+def test_rates_are_bounded_at_1000_and_plan_ts_at_60_s() -> None:
+    at_limit = {"v_f": 1000.0, "omega1": 0.0, "omega2": 0.0}
+    assert decode(_with(CMD, u=at_limit), Command).u[0] == 1000.0
+    with pytest.raises(ContractError, match="'u' is out of range"):
+        decode(_with(CMD, u={**at_limit, "v_f": 1000.5}), Command)
+    with pytest.raises(ContractError, match="'Ts'"):
+        decode(_with(PLAN, Ts=60.5), Plan)
