@@ -18,6 +18,7 @@ from contract import (
     ContractError,
     EcuStatus,
     GatewayAck,
+    KeySpace,
     Plan,
     PlantState,
     SolveReply,
@@ -302,3 +303,21 @@ def test_rates_are_bounded_at_1000_and_plan_ts_at_60_s() -> None:
         decode(_with(CMD, u={**at_limit, "v_f": 1000.5}), Command)
     with pytest.raises(ContractError, match="'Ts'"):
         decode(_with(PLAN, Ts=60.5), Plan)
+
+
+def test_every_key_of_the_key_space_is_a_string_under_its_root() -> None:
+    keys = KeySpace(prefix="farm/tractor", vehicle_id="t-01")
+    expected = {
+        "root": "",
+        "plant_state": "/plant/state",
+        "plant_measurement": "/plant/measurement",
+        "nmpc_cmd": "/nmpc/cmd",
+        "nmpc_estimate": "/nmpc/estimate",
+        "nmpc_plan": "/nmpc/plan",
+        "nmpc_solve": "/nmpc/solve",
+        "nmpc_config": "/nmpc/config",
+        "ecu_status": "/ecu/status",
+        "gateway_ack": "/gateway/ack",
+    }
+    for name, tail in expected.items():
+        assert getattr(keys, name) == f"farm/tractor/t-01{tail}", name
