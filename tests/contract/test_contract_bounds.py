@@ -321,3 +321,18 @@ def test_every_key_of_the_key_space_is_a_string_under_its_root() -> None:
     }
     for name, tail in expected.items():
         assert getattr(keys, name) == f"farm/tractor/t-01{tail}", name
+
+
+def test_zenoh_default_listen_endpoints_are_checked_for_loopback_too() -> None:
+    """A client without listen endpoints gets zenoh's per-mode defaults (every interface)."""
+    client = json.loads(loopback(None, [7447], mode="client"))
+    client.pop("listen")
+    with pytest.raises(ContractError, match="is not on loopback"):
+        config_from(json.dumps(client))
+
+
+def test_plain_json_names_a_bad_value_by_its_path_with_keys_cut_at_40() -> None:
+    key = "k" * 50
+    with pytest.raises(ContractError) as refused:
+        plain_json({key: [1.0, math.inf]}, "changes")
+    assert f"'changes.{'k' * 40}[1]' must be finite" in str(refused.value)
