@@ -70,36 +70,31 @@ def test_a_state_at_its_bounds_is_accepted() -> None:
     assert message.x[0] == MAX_POSITION and message.x[2] == MAX_ANGLE
 
 
+def _accepted_or_refused(message: Any, field: str, value: Any, ok: bool) -> None:
+    """`message` with `field` set to `value` decodes to that value (ok) or is refused by name."""
+    payload, kind = _with(message, **{field: value}), type(message)
+    if ok:
+        assert getattr(decode(payload, kind), field) == value
+    else:
+        with pytest.raises(ContractError, match=f"'{field}'"):
+            decode(payload, kind)
+
+
 @pytest.mark.parametrize(("ts", "ok"), [(1e-6, True), (60.0, True), (0.0, False), (-0.1, False)])
 def test_plan_ts_bounds(ts: float, ok: bool) -> None:
-    payload = _with(PLAN, Ts=ts)
-    if ok:
-        assert decode(payload, Plan).Ts == ts
-    else:
-        with pytest.raises(ContractError, match="'Ts'"):
-            decode(payload, Plan)
+    _accepted_or_refused(PLAN, "Ts", ts, ok)
 
 
 @pytest.mark.parametrize(
     ("phi", "ok"), [(-math.pi, True), (math.pi, True), (-3.15, False), (3.15, False)]
 )
 def test_ecu_status_phi_bounds(phi: float, ok: bool) -> None:
-    payload = _with(EcuStatus(9, 0.9, "engaged", "none", 0.1, 0.0, 1.5, 40, 2), phi=phi)
-    if ok:
-        assert decode(payload, EcuStatus).phi == phi
-    else:
-        with pytest.raises(ContractError, match="'phi'"):
-            decode(payload, EcuStatus)
+    _accepted_or_refused(EcuStatus(9, 0.9, "engaged", "none", 0.1, 0.0, 1.5, 40, 2), "phi", phi, ok)
 
 
 @pytest.mark.parametrize(("counter", "ok"), [(0, True), (15, True), (16, False), (-1, False)])
 def test_gateway_ack_counter_is_0_to_15(counter: int, ok: bool) -> None:
-    payload = _with(GatewayAck(7, 0.7, 3, (), {}), counter=counter)
-    if ok:
-        assert decode(payload, GatewayAck).counter == counter
-    else:
-        with pytest.raises(ContractError, match="'counter'"):
-            decode(payload, GatewayAck)
+    _accepted_or_refused(GatewayAck(7, 0.7, 3, (), {}), "counter", counter, ok)
 
 
 @pytest.mark.parametrize(
