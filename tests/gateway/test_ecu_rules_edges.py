@@ -1,0 +1,172 @@
+"""The ECU's receiver rules where mutation testing found them unguarded: the config's ranges,
+the session token, every count, a bus lost in any state, a token that is equal but not the same
+object, and the SIL operator's acknowledge delay."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import pytest
+
+from gateway.ecu_rules import TOKEN_LIMIT, EcuCounts, EcuRules, EcuRulesConfig
+from gateway.frames import ArticulatedCmd, Rejected
+
+TS = 0.05
+
+
+class Stream:
+    """Consecutive alive counters, the session given per frame (default: the ECU's own)."""
+
+    def __init__(self, rules: EcuRules, t: float = 0.0) -> None:
+        self.rules, self.t, self.counter = rules, t, 0
+
+    def send(self, mode: str, v_f: float = 0.0, session: int | None = None) -> None:
+        token = self.rules.session_token if session is None else session
+        frame = ArticulatedCmd(mode, v_f, 0.0, 0.0, counter=self.counter % 16, session=token)
+        self.rules.on_frame(self.t, frame)
+        self.counter += 1
+        self.t += TS
+
+    def engage(self, v_f: float = 1.5, session: int | None = None) -> None:
+        for mode in ("off", "armed", "engaged"):
+            self.send(mode, v_f if mode == "engaged" else 0.0, session)
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.5, 3.0])
+def test_an_acknowledge_delay_of_zero_or_more_is_accepted(delay: float) -> None:
+    assert EcuRulesConfig(auto_acknowledge_s=delay).auto_acknowledge_s == delay
+
+
+@pytest.mark.parametrize("delay", [-0.1, -math.inf, math.nan])
+def test_a_negative_or_nan_acknowledge_delay_is_refused(delay: float) -> None:
+    with pytest.raises(ValueError, match="auto_acknowledge_s"):
+        EcuRulesConfig(auto_acknowledge_s=delay)
+
+
+@pytest.mark.parametrize("token", [1, 0x5EED1234, TOKEN_LIMIT - 1])
+def test_tokens_1_to_2_32_minus_1_are_accepted_and_used(token: int) -> None:
+    assert TOKEN_LIMIT == 2**32
+    assert EcuRules(EcuRulesConfig(session_token=token)).session_token == token
+
+
+@pytest.mark.parametrize("token", [0, -1, 2**32, True, 1.0, "7"])
+def test_tokens_outside_1_to_2_32_minus_1_are_refused(token: object) -> None:
+    with pytest.raises(ValueError, match="session_token"):
+        EcuRulesConfig(session_token=token)  # type: ignore[arg-type]
+
+
+def test_random_tokens_span_the_32_bit_range() -> None:
+    tokens = [EcuRules().session_token for _ in range(64)]
+    assert all(0 < t < 2**32 for t in tokens)
+    assert max(tokens) > 2**24  # 64 draws all below 2^24: probability 2^-512
+
+
+def test_counts_start_at_zero_and_count_each_event_once() -> None:
+    assert EcuCounts() == EcuCounts(0, 0, 0, 0, 0, 0)
+    rules = EcuRules()
+    s = Stream(rules)
+    s.engage()  # 3 accepted, 1 applied, 1 engagement
+    s.send("engaged", 1.5)  # 1 accepted, 1 applied
+    rules.on_frame(s.t, Rejected(0x0CFF1001, "bad_crc", "crc"))  # 1 rejected, 1 fault
+    s.send("off")  # 1 accepted
+    assert rules.acknowledge(s.t)  # 1 acknowledged
+    assert rules.counts == EcuCounts(
+        accepted=5, rejected=1, applied=2, faults=1, engagements=1, acknowledged=1
+    )
+
+
+@pytest.mark.parametrize("state", ["off", "armed", "engaged"])
+def test_a_lost_bus_is_a_can_timeout_fault_in_every_state(state: str) -> None:
+    rules = EcuRules()
+    s = Stream(rules)
+    for mode in {"off": [], "armed": ["off", "armed"], "engaged": ["off", "armed", "engaged"]}[
+        state
+    ]:
+        s.send(mode, 1.0 if mode == "engaged" else 0.0)
+    assert rules.state == state
+    rules.bus_lost(s.t)
+    assert (rules.state, rules.exit_code, rules.counts.faults) == ("fault", "can_timeout", 1)
+    rules.bus_lost(s.t + TS)  # already in fault: not a second fault
+    assert rules.counts.faults == 1
+
+
+def test_a_session_token_equal_in_value_but_another_object_is_accepted() -> None:
+    """Tokens decoded from a frame are new int objects: compared by value, not identity."""
+    rules = EcuRules(EcuRulesConfig(session_token=0x5EED1234))
+    same_value = int(str(0x5EED1234))
+    Stream(rules).engage(session=same_value)
+    assert rules.state == "engaged" and rules.counts.rejected == 0
+
+
+def test_the_operator_model_acknowledges_exactly_after_its_delay() -> None:
+    rules = EcuRules(EcuRulesConfig(auto_acknowledge_s=0.5))
+    s = Stream(rules)
+    s.engage()
+    fault_t = s.t
+    rules.on_frame(fault_t, Rejected(0x0CFF1001, "bad_crc", "crc"))
+    s.t += TS
+    while s.t < fault_t + 0.5 - 1e-9:  # off frames until just before the delay: still pending
+        s.send("off")
+        assert rules.fault_pending and rules.exit_code == "bad_crc", s.t
+    s.send("off")  # at fault + 0.5 s
+    assert not rules.fault_pending and rules.exit_code == "none"
+    assert rules.counts.acknowledged == 1
+
+
+def test_an_engage_sequence_of_another_session_is_refused_as_bad_crc() -> None:
+    """The codec folds the token into the CRC; a frame built by hand is refused here too."""
+    rules = EcuRules(EcuRulesConfig(session_token=0x5EED1234))
+    s = Stream(rules)
+    s.send("off", session=0x1234)  # off needs no session
+    s.send("armed", session=0x1234)
+    assert (rules.state, rules.exit_code, rules.counts.rejected) == ("fault", "bad_crc", 1)
+
+
+def _reengaged(v_f: float) -> tuple[EcuRules, Stream]:
+    """Engaged at v_f, disengaged and at rest, acknowledged, engaged again: ramping from 0."""
+    rules = EcuRules()
+    s = Stream(rules)
+    s.engage(v_f)
+    rules.update(s.t)
+    s.send("off")
+    for _ in range(20):  # 1 s at 5 m/s^2: at rest
+        s.t += TS
+        rules.update(s.t)
+    s.engage(v_f)
+    return rules, s
+
+
+@pytest.mark.parametrize("v_f", [1.5, -1.5])
+def test_after_a_re_engage_speed_rises_at_v_f_accel_either_way(v_f: float) -> None:
+    rules, s = _reengaged(v_f)
+    speeds = []
+    for _ in range(4):
+        speeds.append(rules.update(s.t).v_f)
+        s.send("engaged", v_f)
+    step = math.copysign(EcuRulesConfig().v_f_accel * TS, v_f)  # one frame period per update
+    assert 0 < speeds[0] / v_f < 0.25
+    assert [b - a for a, b in itertools.pairwise(speeds)] == pytest.approx([step] * 3, abs=1e-9)
+
+
+def test_a_falling_command_after_a_re_engage_is_followed_at_once() -> None:
+    rules, s = _reengaged(1.5)
+    rules.update(s.t)
+    s.send("engaged", 1.5)
+    rising = rules.update(s.t).v_f
+    assert 0 < rising < 1.0  # still ramping
+    s.send("engaged", 0.0)  # stop: no ramp down at the rise rate
+    assert rules.update(s.t).v_f == 0.0
+
+
+def test_a_reversal_while_ramping_is_a_rise_from_the_applied_speed() -> None:
+    """Ramping up past +0.3 m/s, commanded -0.3: smaller in size, but a change of sign, so
+    rate-limited from the applied speed, never a jump to the command."""
+    rules, s = _reengaged(1.0)
+    before = rules.update(s.t).v_f
+    while before < 0.4:
+        s.send("engaged", 1.0)
+        before = rules.update(s.t).v_f
+    s.send("engaged", -0.3)
+    after = rules.update(s.t).v_f
+    assert after == pytest.approx(before - EcuRulesConfig().v_f_accel * TS)
