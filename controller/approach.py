@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from controller.reference import Arc, Line, Segment
+from controller.reference import STRAIGHT, Arc, Line, Segment
 
 TWO_PI = 2 * math.pi
 POSE_TOL = 1e-6  # end pose mismatch that rejects a candidate word (guards the closed forms)
@@ -58,7 +58,13 @@ def _words(a: float, b: float, d: float) -> list[tuple[str, tuple[float, float, 
 
 
 def _pieces(
-    start: np.ndarray, yaw: float, word: str, lengths: tuple[float, ...], r: float, v: float
+    start: np.ndarray,
+    yaw: float,
+    word: str,
+    lengths: tuple[float, ...],
+    r: float,
+    v: float,
+    label: str,
 ) -> tuple[list[Segment], np.ndarray, float]:
     segments: list[Segment] = []
     p = np.asarray(start, dtype=float)
@@ -67,7 +73,7 @@ def _pieces(
             continue
         if kind == "S":
             end = p + length * r * np.array([math.cos(yaw), math.sin(yaw)])
-            segments.append(Line(p, end, v))
+            segments.append(Line(p, end, v, label=label))
             p = end
             continue
         side = 1.0 if kind == "L" else -1.0
@@ -80,20 +86,34 @@ def _pieces(
 
 
 def dubins(
-    start: np.ndarray, start_yaw: float, goal: np.ndarray, goal_yaw: float, radius: float, v: float
+    start: np.ndarray,
+    start_yaw: float,
+    goal: np.ndarray,
+    goal_yaw: float,
+    radius: float,
+    v: float,
+    label: str = STRAIGHT,
 ) -> list[Segment]:
-    """Shortest forward path start -> goal with curvature <= 1/radius, as segments at speed v."""
+    """Shortest forward path start -> goal with curvature <= 1/radius, as segments at speed v.
+
+    `label` goes to the straight pieces (arcs are turns): a lead-in's straight is path, a
+    headland connection's straight is part of the turn."""
     delta = (np.asarray(goal, dtype=float) - np.asarray(start, dtype=float)) / radius
     d, theta = float(np.hypot(*delta)), math.atan2(delta[1], delta[0])
     a, b = _mod(start_yaw - theta), _mod(goal_yaw - theta)
     best: list[Segment] | None = None
     best_len = math.inf
     for word, lengths in _words(a, b, d):
-        segments, end, end_yaw = _pieces(start, start_yaw, word, lengths, radius, v)
+        segments, end, end_yaw = _pieces(start, start_yaw, word, lengths, radius, v, label)
         miss = np.linalg.norm(end - goal) + abs(math.remainder(end_yaw - goal_yaw, TWO_PI))
         total = sum(lengths) * radius
         if segments and miss < POSE_TOL * max(1.0, radius) and total < best_len:
             best, best_len = segments, total
     if best is None:
-        raise ValueError("approach: no forward path to the path start")
+        sx, sy = np.asarray(start, dtype=float)
+        gx, gy = np.asarray(goal, dtype=float)
+        raise ValueError(
+            f"approach: no forward path of radius {radius} m from ({sx:.2f}, {sy:.2f}) "
+            f"to ({gx:.2f}, {gy:.2f})"
+        )
     return best

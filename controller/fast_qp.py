@@ -87,7 +87,7 @@ class StructuredQp:
         NX, NU, NZ, NS = self.nx, self.nu, self.nz, self.ns
         NW = NX + NU
         stage = _compiled(stage_function(config, rk4_steps, eig_floor), jit).map(N, "serial")
-        terminal = terminal_function(config)
+        terminal = terminal_function(config, eig_floor)
         bounds = input_bounds(config)
         X, U = ca.SX.sym("X", NX, N + 1), ca.SX.sym("U", NU, N)
         REF, p0 = ca.SX.sym("REF", self.nr, N + 1), ca.SX.sym("p0", NU)

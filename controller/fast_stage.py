@@ -85,19 +85,24 @@ def stage_function(config: NmpcConfig, rk4_steps: int, eig_floor: float) -> ca.F
     )
 
 
-def terminal_function(config: NmpcConfig) -> ca.Function:
-    """(x, mu, r) -> (Hess_x L_N, grad_x V, h, dh/dx) at the last node."""
+def terminal_function(config: NmpcConfig, eig_floor: float) -> ca.Function:
+    """(x, mu, r) -> (Hess_x L_N, grad_x V, h, dh/dx) at the last node.
+
+    With obstacles the Hessian is convexified like the stages': an active keep-out circle adds
+    mu * (2/r^2) I with mu < 0, which outweighs P when the last node lies deep inside a pole
+    that just entered the horizon, and the indefinite block made HPIPM fail (pole-field).
+    """
     cost = terminal_cost(config)
     nh = obstacle_count(config)
     nx, _, nr = dims(config)
     x, r, mu = ca.SX.sym("x", nx), ca.SX.sym("r", nr), ca.SX.sym("mu", nh)
     h = _obstacles(config, x)
-    lagrangian = cost(x, r) + ca.dot(mu, h)
+    hessian = ca.hessian(cost(x, r) + ca.dot(mu, h), x)[0]
     return ca.Function(
         "terminal",
         [x, mu, r],
         [
-            ca.densify(ca.hessian(lagrangian, x)[0]),
+            ca.densify(convexified(hessian, eig_floor) if nh else hessian),
             ca.gradient(cost(x, r), x),
             h,
             ca.densify(ca.jacobian(h, x)),

@@ -49,6 +49,7 @@ from controller.config import NmpcConfig
 from controller.guidance import Command as GuidanceCommand
 from controller.guidance import Guidance
 from controller.model import VehicleParams
+from controller.obstacles import Ellipse
 from controller.reference import scenario_reference
 from controller.sensed import SensedGuidance, SensingConfig
 
@@ -65,9 +66,13 @@ TS_RANGE = (0.01, 1.0)  # s; the reference is resampled at Ts, so memory grows w
 MAX_N = 200  # horizon steps
 MAX_HORIZON_S = 30.0  # N * Ts
 MAX_REFERENCE_ROWS = 200_000
+MAX_OBSTACLES = 100  # each adds a constraint per horizon node (and a rebuild of the solver)
 # Changes that rebuild or re-time the loop: refused while a plant is running.
 UNSAFE_WHILE_RUNNING = frozenset(
-    ("Ts", "N", "model", "solver", "vehicle", "scenario", "reference", "max_iter")
+    (
+        *("Ts", "N", "model", "solver", "vehicle", "scenario", "reference", "max_iter"),
+        *("obstacles", "formulation"),
+    )
 )
 
 
@@ -510,9 +515,33 @@ def config_from_dict(base: NmpcConfig, changes: Mapping[str, Any]) -> NmpcConfig
             if not isinstance(value, list | tuple):
                 raise ValueError(f"config {name!r} must be a list of weights")
             converted[name] = tuple(value)
+        elif name == "obstacles":
+            converted[name] = _obstacles(value)
+        elif name == "formulation":  # NmpcConfig.reference; `reference` carries the rows
+            converted["reference"] = value
         else:
             converted[name] = value
     return base.updated(**converted)
+
+
+def _obstacles(value: Any) -> tuple[Ellipse, ...]:
+    """Keep-out ellipses from objects {cx, cy, a, b[, angle][, bodies]} (config_to_dict's form)."""
+    if not isinstance(value, list | tuple) or len(value) > MAX_OBSTACLES:
+        raise ValueError(f"config 'obstacles' must be a list of at most {MAX_OBSTACLES} objects")
+    out = []
+    for i, item in enumerate(value):
+        if not isinstance(item, Mapping):
+            raise ValueError(f"config 'obstacles[{i}]' must be an object {{cx, cy, a, b}}")
+        item = dict(item)
+        if isinstance(item.get("bodies"), list):
+            item["bodies"] = tuple(item["bodies"])
+        try:
+            out.append(Ellipse(**item))
+        except TypeError as exc:  # a missing or unknown key
+            raise ValueError(f"config 'obstacles[{i}]': {exc}") from None
+        except ValueError as exc:
+            raise ValueError(f"config 'obstacles[{i}]': {exc}") from None
+    return tuple(out)
 
 
 def _reference_rows(value: Any) -> np.ndarray:

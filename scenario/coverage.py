@@ -21,8 +21,8 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Polygon
 
+from controller.approach import dubins
 from controller.reference import STRAIGHT, TURN, Line, Segment
-from scenario.dubins import dubins
 from scenario.errors import ScenarioError
 from scenario.turns import u_turn
 
@@ -366,7 +366,7 @@ def _connect(
     h0 = math.atan2(heading[1], heading[0])
     h1 = math.atan2(goal_heading[1], goal_heading[0])
     try:
-        segs = dubins((*row_end, h0), (*entry, h1), spec.radius, spec.v_turn)
+        segs = dubins(row_end, h0, entry, h1, spec.radius, spec.v_turn, label=TURN)
     except ValueError:
         return None
     return row_end, segs, entry

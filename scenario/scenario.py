@@ -167,6 +167,11 @@ class Scenario:
         return {"L_f": v.L_f, "L_r": v.L_r, "d1": v.d1, "d2": v.d2, **self.spec.plant.parameters}
 
     @property
+    def plant_variables(self) -> dict[str, str]:
+        """The plant FMU's names for the project's variables, where they differ."""
+        return dict(self.spec.plant.variables)
+
+    @property
     def fmu(self) -> Path | None:
         return Path(self.spec.plant.fmu) if self.spec.plant.fmu else None
 

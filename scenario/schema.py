@@ -62,9 +62,15 @@ class VehicleSection(Section):
     d2: Num = Field(1.3, gt=0.0)
 
 
+VariableName = Annotated[str, Field(min_length=1, pattern=r"^\S(.*\S)?$")]
+
+
 class PlantSection(Section):
     fmu: str | None = None  # default: the built FMU
     parameters: dict[str, Num] = {}  # plant-only values (explicit model mismatch)
+    # the FMU's names for the project's (inputs, outputs, parameters): {gamma = "artic_angle"};
+    # checked against the FMU's modelDescription.xml by the commands (sil.fmu_check)
+    variables: dict[str, VariableName] = {}
     latency_s: Num = Field(0.0, ge=0.0, le=2.0)
 
 

@@ -11,6 +11,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "sil.commands.fmu",
     "sil.commands.closed_loop",
     "sil.commands.controller",
+    "sil.commands.configure",
     "sil.commands.gateway",
     "sil.commands.run",
     "sil.commands.faults",

@@ -1,4 +1,5 @@
-"""Is a user's plant FMU usable here? FMI 2.0 Co-Simulation with the built FMU's variables.
+"""Is a user's plant FMU usable here? FMI 2.0 Co-Simulation with the loop's variables, under the
+project FMU's names or mapped to the FMU's own ([plant] variables, sil.fmu_variables).
 
 Checked before anything is written, so a wrong FMU is one clear line, not a failed run folder.
 """
@@ -10,16 +11,18 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from fmpy import read_model_description
+from fmpy.model_description import ModelDescription
 
-INPUTS = ("v_f", "omega1", "omega2")
-OUTPUTS = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi", "x_f", "y_f")
+from sil.fmu_variables import INPUTS, POSE_PARAMETERS, REQUIRED_OUTPUTS, VariableNames
 
 
 class FmuCheckError(ValueError):
     """The FMU cannot be the plant (message names the file and the fault)."""
 
 
-def check_plant_fmu(path: Path, parameters: Iterable[str] = ()) -> Path:
+def check_plant_fmu(
+    path: Path, parameters: Iterable[str] = (), names: VariableNames | None = None
+) -> Path:
     """The FMU's absolute path, or FmuCheckError naming what is wrong."""
     path = Path(path)
     if not path.is_file():
@@ -30,18 +33,40 @@ def check_plant_fmu(path: Path, parameters: Iterable[str] = ()) -> Path:
         md = read_model_description(str(path))
     except Exception as exc:  # fmpy raises several types for a broken modelDescription.xml
         raise FmuCheckError(f"plant FMU {path}: unreadable modelDescription.xml ({exc})") from exc
+    check_interface(md, path, parameters, names or VariableNames())
+    return path.resolve()
+
+
+def check_interface(
+    md: ModelDescription, path: Path, parameters: Iterable[str], names: VariableNames
+) -> None:
+    """FMI 2.0 Co-Simulation, every input, output and pose parameter the loop uses, and the
+    `parameters` it sets: the first one missing is named (with its mapped FMU name)."""
     if md.fmiVersion != "2.0":
         raise FmuCheckError(
             f"plant FMU {path} is FMI {md.fmiVersion}; the loop runs FMI 2.0 Co-Simulation FMUs"
         )
     if md.coSimulation is None:
         raise FmuCheckError(f"plant FMU {path} is Model Exchange only; it needs Co-Simulation")
-    causality = {v.name: v.causality for v in md.modelVariables}
-    missing = [n for n in INPUTS if causality.get(n) != "input"]
-    missing += [n for n in OUTPUTS if causality.get(n) != "output"]
-    if missing:
-        raise FmuCheckError(f"plant FMU {path} lacks the variables {missing} (input/output)")
-    unknown = [n for n in parameters if causality.get(n) != "parameter"]
-    if unknown:
-        raise FmuCheckError(f"plant FMU {path} has no parameters {unknown} (plant.parameters)")
-    return path.resolve()
+    declared = {v.name for v in md.modelVariables}
+    for ours, theirs in names.mapping.items():
+        if theirs not in declared:
+            raise FmuCheckError(
+                f"plant FMU {path}: plant.variables.{ours} = {theirs!r} is not a variable of "
+                "its modelDescription.xml"
+            )
+    visible = names.ours(declared)
+    causality = {visible[v.name]: v.causality for v in md.modelVariables if v.name in visible}
+    wanted = [(n, "input", "") for n in INPUTS] + [(n, "output", "") for n in REQUIRED_OUTPUTS]
+    wanted += [(n, "parameter", " (start pose)") for n in POSE_PARAMETERS]
+    wanted += [(n, "parameter", " (plant.parameters)") for n in parameters]
+    for ours, kind, role in wanted:
+        found = causality.get(ours)
+        if found != kind:
+            why = "is missing" if found is None else f"has causality {found!r}, not {kind!r}"
+            hint = (
+                "" if ours in names.mapping else f'; map it: [plant] variables = {{{ours} = "..."}}'
+            )
+            raise FmuCheckError(
+                f"plant FMU {path}: {kind} {names.describe(ours)}{role} {why}{hint}"
+            )

@@ -25,7 +25,9 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
+from sil.fmu_check import check_interface
 from sil.fmu_locator import fmu_path
+from sil.fmu_variables import VariableNames
 
 STATE_NAMES: tuple[str, ...] = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")
 INPUT_NAMES: tuple[str, ...] = ("v_f", "omega1", "omega2")
@@ -59,7 +61,9 @@ class FmuPlant:
 
     params: FMU parameters by name (L_f, L_r, d1, d2, gamma_max, phi_max, beta_max, tau_gamma,
     tau_phi, tau_v, h_max, or the initial-pose parameters x_t0 ...); initial: the start pose by state name
-    (x_t, y_t, theta_r, gamma, beta, phi, and v_f for the speed lag's initial value).
+    (x_t, y_t, theta_r, gamma, beta, phi, and v_f for the speed lag's initial value). names: the
+    FMU's own names for the variables it names differently (sil.fmu_variables); every name in
+    and out of this class is the project's.
     """
 
     def __init__(
@@ -71,18 +75,18 @@ class FmuPlant:
         start_time: float = 0.0,
         instance_name: str = "plant",
         debug_logging: bool = False,
+        names: VariableNames | None = None,
     ) -> None:
         self.path = Path(path) if path is not None else fmu_path(2)
         self.model_description = read_model_description(str(self.path))
-        if self.model_description.fmiVersion != "2.0" or not self.model_description.coSimulation:
-            raise ValueError(f"{self.path} is not an FMI 2.0 Co-Simulation FMU")
-        self._vr = {v.name: v.valueReference for v in self.model_description.modelVariables}
-        self.parameter_names = tuple(
-            v.name for v in self.model_description.modelVariables if v.causality == "parameter"
-        )
-        self.output_names = tuple(
-            v.name for v in self.model_description.modelVariables if v.causality == "output"
-        )
+        names = names or VariableNames()
+        check_interface(self.model_description, self.path, params or {}, names)
+        variables = self.model_description.modelVariables
+        ours = names.ours(v.name for v in variables)  # FMU name -> ours (visible ones only)
+        visible = [(ours[v.name], v) for v in variables if v.name in ours]
+        self._vr = {name: v.valueReference for name, v in visible}
+        self.parameter_names = tuple(n for n, v in visible if v.causality == "parameter")
+        self.output_names = tuple(n for n, v in visible if v.causality == "output")
         self._messages: list[str] = []
         self._params: dict[str, float] = {}
         self._time = start_time

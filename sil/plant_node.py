@@ -40,6 +40,7 @@ from gateway.codec import CanCodec
 from gateway.ecu_rules import EcuOutput, EcuRulesConfig
 from sil.actuators import ActuatorConfig, Actuators
 from sil.fmu_plant import FmuPlant
+from sil.fmu_variables import VariableNames
 from sil.operator_events import OperatorStop
 from sil.sensors import SensorsConfig, SensorSuite
 from sil.virtual_ecu import VirtualEcu
@@ -58,6 +59,7 @@ class PlantNodeConfig:
     Ts: float = 0.1
     deadline_s: float = 2.0  # lockstep: wall time to wait for the command of a step
     params: Mapping[str, float] = field(default_factory=dict)  # FMU parameters
+    variables: Mapping[str, str] = field(default_factory=dict)  # the FMU's names (fmu_variables)
     initial: Mapping[str, float] = field(default_factory=dict)  # start pose by state name
     noise_std: tuple[float, ...] = (0.0,) * 6  # measurement noise per state (m, rad)
     latency_steps: int = 0  # the published measurement is this many steps old
@@ -104,7 +106,12 @@ class PlantNode:
         self._history: list[np.ndarray] = []
         self._u_applied = (0.0, 0.0, 0.0)
         self._wall0: float | None = None  # real time: the wall clock of the first step
-        self.plant = FmuPlant(fmu, params=config.params, initial=config.initial)
+        self.plant = FmuPlant(
+            fmu,
+            params=config.params,
+            initial=config.initial,
+            names=VariableNames(config.variables),
+        )
         try:
             self._own_bus = bus is None
             codec = CanCodec()

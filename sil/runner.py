@@ -43,6 +43,7 @@ from sil.faults.bus import FaultyBus
 from sil.fmu_check import FmuCheckError, check_plant_fmu
 from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError
+from sil.fmu_variables import VariableNames
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
 from sil.operator_events import OperatorStop, StartOffset, scenario_stops
@@ -204,8 +205,8 @@ def _scenario(config: RunConfig) -> Scenario:
 def _plant_fmu(config: RunConfig, scenario: Scenario, params: dict[str, float]) -> Path:
     try:
         path = config.fmu or scenario.fmu or fmu_path(2)
-        return check_plant_fmu(path, params)
-    except (FmuCheckError, FileNotFoundError) as exc:
+        return check_plant_fmu(path, params, VariableNames(scenario.plant_variables))
+    except (FmuCheckError, FileNotFoundError, ValueError) as exc:
         raise RunError(str(exc)) from exc
 
 
@@ -238,7 +239,18 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
         bus = _bus(stack, config)
         x0 = start_state(nmpc, reference, config.start or scenario.start_offset)
         plant = stack.enter_context(
-            _plant(config, keys, bus, ports, nmpc, x0, params, fmu, credentials, realism)
+            _plant(
+                config,
+                keys,
+                bus,
+                ports,
+                nmpc,
+                x0,
+                params,
+                (fmu, scenario.plant_variables),
+                credentials,
+                realism,
+            )
         )
         mcap = stack.enter_context(McapLog(out / "run.mcap"))
         estimates = EstimateLog(plant.session, keys)
@@ -349,10 +361,11 @@ def _plant(
     nmpc: NmpcConfig,
     x0: np.ndarray,
     params: dict[str, float],
-    fmu: Path,
+    fmu: tuple[Path, dict[str, str]],  # the file and its names for ours (fmu_variables)
     credentials: RunCredentials | None,
     realism: Realism,
 ) -> Iterator[PlantNode]:
+    fmu_file, variables = fmu
     # A lost CAN frame makes the lockstep ECU wait out the deadline: keep that wait short.
     deadline_s = min(config.deadline_s, 1.0) if realism.can_loss > 0 else config.deadline_s
     node_config = PlantNodeConfig(
@@ -365,6 +378,7 @@ def _plant(
         Ts=nmpc.Ts,
         deadline_s=deadline_s,
         params=params,
+        variables=variables,
         initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
         noise_std=config.noise_std,
         latency_steps=config.latency_steps,
@@ -372,7 +386,7 @@ def _plant(
         sensors=realism.sensors,
         actuators=realism.actuators,
     )
-    node = PlantNode(node_config, fmu=fmu)
+    node = PlantNode(node_config, fmu=fmu_file)
     try:
         yield node
     finally:

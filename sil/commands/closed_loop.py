@@ -16,6 +16,7 @@ from sil.commands.common import add_scenario_argument, load_scenario_arg
 from sil.fmu_check import FmuCheckError, check_plant_fmu
 from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError, FmuPlant
+from sil.fmu_variables import VariableNames
 from sil.operator_events import OperatorStop, StartOffset, scenario_stops
 
 
@@ -108,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
         config = config.updated(**more)
         reference = scenario.reference(config.Ts)
         params = scenario.plant_params()
-        fmu = check_plant_fmu(args.fmu or scenario.fmu or fmu_path(2), params)
+        names = VariableNames(scenario.plant_variables)
+        fmu = check_plant_fmu(args.fmu or scenario.fmu or fmu_path(2), params, names)
     except (ScenarioError, ValueError, FileNotFoundError, FmuCheckError) as exc:
         print(f"closed-loop: {exc}", file=sys.stderr)
         return 2
@@ -120,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     try:
         guidance = Guidance(config, reference)
-        with FmuPlant(fmu, params=params, initial=initial) as plant:
+        with FmuPlant(fmu, params=params, initial=initial, names=names) as plant:
             log = run_closed_loop(
                 config, reference, plant, steps=steps, guidance=guidance, stops=stops
             )

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from scenario import ScenarioError
+from scenario import Scenario, ScenarioError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -37,17 +37,28 @@ def check_scenario(args: argparse.Namespace) -> int:
 
     try:
         scenario = load_scenario(args.file)
-    except ScenarioError as exc:
+        fmu = _checked_plant(scenario)
+    except (ScenarioError, ValueError, OSError) as exc:
         print(f"tractor-sil scenario check: {exc}", file=sys.stderr)
         return 2
     reference = scenario.reference(DEFAULT_TS)
     print(scenario.to_toml(), end="")
     print(
         f"# ok: {len(reference)} samples ({reference.duration:.1f} s, {reference.s[-1]:.1f} m), "
-        f"feasible turn radius {scenario.min_radius:.2f} m",
+        f"feasible turn radius {scenario.min_radius:.2f} m, plant FMU {fmu}",
         file=sys.stderr,
     )
     return 0
+
+
+def _checked_plant(scenario: Scenario) -> Path:
+    """The plant FMU with the scenario's parameters and variable names, as `run` checks it."""
+    from sil.fmu_check import check_plant_fmu
+    from sil.fmu_locator import fmu_path
+    from sil.fmu_variables import VariableNames
+
+    names = VariableNames(scenario.plant_variables)
+    return check_plant_fmu(scenario.fmu or fmu_path(2), scenario.plant_params(), names)
 
 
 def show_scenario(args: argparse.Namespace) -> int:

@@ -47,14 +47,24 @@ def test_builtin_within_its_bands(name: str) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=False,
-    reason="issue 10 open: on the merged main the trailer is 0.84 m off row 2 at step 560 "
-    "(it rounds the pole outside its keep-out circle, then rejoins late)",
-)
-def test_pole_field_goes_round_the_first_pole() -> None:
-    _, state = _closed_loop("pole-field", steps=560)
-    pole = load_scenario("pole-field").spec.obstacles[0]
-    distance = np.hypot(state[:, 0] - pole.x, state[:, 1] - pole.y)
-    assert distance.min() > pole.radius - 0.02  # never inside the keep-out circle
-    assert abs(state[-1, 1] - 10.0) < 0.1 and state[-1, 0] < pole.x - 5  # past it, back on row 2
+def test_pole_field_goes_round_both_poles_and_back_onto_their_rows() -> None:
+    """Each pole stands 0.6 m off its row: the trailer axle stays outside its keep-out circle and
+    is back within 0.1 m of the row 5 m past it (measured 0.01 m), with no failed solve. (Checked
+    where the trailer is, not at a fixed step: on schedule it is in the next headland turn by
+    the time a slower vehicle would still be on the row.)"""
+    metrics, state = _closed_loop("pole-field")
+    assert metrics["timing"]["failures"] == 0
+    for pole, row_y in zip(load_scenario("pole-field").spec.obstacles, (10.0, 30.0), strict=True):
+        distance = np.hypot(state[:, 0] - pole.x, state[:, 1] - pole.y)
+        assert distance.min() > pole.radius - 0.02  # never inside the keep-out circle
+        assert distance.min() < pole.radius + 0.2  # and it did have to leave the row for it
+        assert abs(_past(state, distance.argmin(), pole.x)[1] - row_y) < 0.1
+    assert metrics["tracking"]["world"]["ey_turn_max"] < 0.12  # the turns as on the paper's field
+
+
+def _past(state: np.ndarray, start: int, pole_x: float) -> np.ndarray:
+    """The first state from `start` on whose trailer axle is 5 m along the row past the pole."""
+    for row in state[start:]:
+        if abs(row[0] - pole_x) > 5.0:
+            return row
+    raise AssertionError("the trailer never got 5 m past the pole")

@@ -81,9 +81,9 @@ def test_the_plant_fmu_is_checked(tmp_path: Path) -> None:
     assert check_plant_fmu(fmu_path(2), ["tau_gamma", "d2"]) == fmu_path(2)
     with pytest.raises(FmuCheckError, match=r"FMI 3\.0"):
         check_plant_fmu(fmu_path(3))
-    with pytest.raises(FmuCheckError, match=r"lacks the variables \['omega1'"):
+    with pytest.raises(FmuCheckError, match=r"input omega1 is missing"):
         check_plant_fmu(_bad_fmu(tmp_path))
-    with pytest.raises(FmuCheckError, match=r"no parameters \['tau_x'\]"):
+    with pytest.raises(FmuCheckError, match=r"parameter tau_x \(plant\.parameters\) is missing"):
         check_plant_fmu(fmu_path(2), ["tau_x"])
     (tmp_path / "text.fmu").write_text("hello")
     with pytest.raises(FmuCheckError, match="not a zip"):
@@ -98,8 +98,8 @@ def test_the_plant_fmu_is_checked(tmp_path: Path) -> None:
         (["--scenario", "HOLE"], "hole 0 is not inside"),
         (["--fmu", "missing.fmu"], "missing.fmu not found"),
         (["--fmu", "FMI3"], "is FMI 3.0"),
-        (["--fmu", "WRONG"], "lacks the variables"),
-        (["--scenario", "PARAM"], "no parameters ['tau_x']"),
+        (["--fmu", "WRONG"], "input omega1 is missing"),
+        (["--scenario", "PARAM"], "parameter tau_x (plant.parameters) is missing"),
         (["--can-interface", "socketcan", "--can-channel", "vcan-none0"], "socketcan"),
         (["--steps", "0"], "steps must be an integer >= 1, got 0"),
     ],
