@@ -65,6 +65,8 @@ class Scenario:
     # -- building -------------------------------------------------------------------------
     @classmethod
     def from_file(cls, path: Path) -> Scenario:
+        if path.is_dir():
+            raise ScenarioError(f"scenario file {path} is a folder, not a TOML file")
         if not path.is_file():
             raise ScenarioError(f"scenario file {path} not found")
         try:
@@ -87,7 +89,7 @@ class Scenario:
         scenario = cls(spec, source, polygon)
         if polygon is not None:
             object.__setattr__(scenario, "coverage", plan_coverage(polygon, scenario.coverage_spec))
-        scenario.reference(DEFAULT_TS)  # an imported path is checked now, not at step 0
+        _check_start_clear(spec, scenario.reference(DEFAULT_TS))  # checked now, not at step 0
         return scenario
 
     # -- what the consumers take ----------------------------------------------------------
@@ -220,6 +222,18 @@ def _check_duration(seconds: float) -> None:
             f"the path takes {seconds / 3600:.0f} h at its speeds (more than 24 h): check "
             "path.v_straight / v_turn and the field's units"
         )
+
+
+def _check_start_clear(spec: ScenarioFile, reference: ReferencePath) -> None:
+    """The controlled axle starts at the path start: inside a keep-out circle no solve is
+    feasible (the controller would stop at once)."""
+    x0, y0 = (float(v) for v in reference.xy[0])
+    for i, o in enumerate(spec.obstacles):
+        if math.hypot(x0 - o.x, y0 - o.y) <= o.radius:
+            raise ScenarioError(
+                f"obstacles.{i} (x = {o.x}, y = {o.y}, radius = {o.radius}) covers the path's "
+                f"start ({x0:.2f}, {y0:.2f}): the vehicle would start inside it"
+            )
 
 
 # -- resolution ----------------------------------------------------------------------------------

@@ -159,6 +159,8 @@ def describe(error: Exception) -> str:
             parts.append(f"{loc}: unknown key")
         elif e["type"] == "missing":
             parts.append(f"{loc}: required key missing")
+        elif e["type"] == "value_error" and isinstance(e.get("input"), dict):
+            parts.append(msg if not e["loc"] else f"{loc}: {msg}")  # a section's own check
         else:
             parts.append(f"{loc} = {e.get('input')!r}: {msg}")
     return "; ".join(parts)

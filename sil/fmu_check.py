@@ -13,7 +13,7 @@ from pathlib import Path
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription
 
-from sil.fmu_variables import INPUTS, POSE_PARAMETERS, REQUIRED_OUTPUTS, VariableNames
+from sil.fmu_variables import INPUTS, KNOWN, POSE_PARAMETERS, REQUIRED_OUTPUTS, VariableNames
 
 
 class FmuCheckError(ValueError):
@@ -64,9 +64,8 @@ def check_interface(
         found = causality.get(ours)
         if found != kind:
             why = "is missing" if found is None else f"has causality {found!r}, not {kind!r}"
-            hint = (
-                "" if ours in names.mapping else f'; map it: [plant] variables = {{{ours} = "..."}}'
-            )
+            mappable = ours in KNOWN and ours not in names.mapping
+            hint = f'; map it: [plant] variables = {{{ours} = "..."}}' if mappable else ""
             raise FmuCheckError(
                 f"plant FMU {path}: {kind} {names.describe(ours)}{role} {why}{hint}"
             )

@@ -85,7 +85,8 @@ def test_a_bad_change_is_refused_and_changes_nothing(
 def test_what_cannot_be_sent_is_one_line_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    long_line = {**SCENARIO, "path": {"points": [[0.0, 0.0], [20_000.0, 0.0]]}, "obstacles": []}
+    path = {"points": [[0.0, 0.0], [20_000.0, 0.0]], "v_straight": 1.5}
+    long_line = {**SCENARIO, "path": path, "obstacles": []}
     source = write_toml(tmp_path, long_line)
     with pytest.raises(ScenarioError, match=r"MB, over the contract's 1\.0 MB"):
         controller_changes(load_scenario(source))

@@ -58,6 +58,22 @@ def test_schema_errors_name_the_key(tmp_path: Path, change, expected: str) -> No
     assert expected in _refused(tmp_path, data)
 
 
+def test_a_cross_section_error_does_not_echo_the_whole_file(tmp_path: Path) -> None:
+    data = _base()
+    data["path"]["v_straight"] = 5.0
+    message = _refused(tmp_path, data)
+    assert message == "s.toml: path.v_straight = 5.0 m/s exceeds controller.v_max = 2.0 m/s"
+
+
+def test_an_obstacle_over_the_path_start_is_refused(tmp_path: Path) -> None:
+    data = _base() | {"obstacles": [{"x": 30.0, "y": 30.0, "radius": 1.0}]}
+    assert Scenario.from_file(write_toml(tmp_path, data)).spec.obstacles  # elsewhere: fine
+    start = Scenario.from_file(write_toml(tmp_path, _base())).reference(0.1).xy[0]
+    data["obstacles"].append({"x": float(start[0]) + 0.5, "y": float(start[1]), "radius": 0.6})
+    assert "obstacles.1 (x = " in _refused(tmp_path, data)
+    assert "covers the path's start" in _refused(tmp_path, data)
+
+
 def test_malformed_toml_and_missing_file(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "x"\n[path\n')
@@ -81,6 +97,6 @@ def test_defaults_are_written_out(tmp_path: Path) -> None:
         "reference": "time",
         "v_max": 2.0,
     }
-    assert resolved["plant"] == {"parameters": {}, "latency_s": 0.0}
+    assert resolved["plant"] == {"parameters": {}, "variables": {}, "latency_s": 0.0}
     assert resolved["start"] == {"offset_m": 0.0, "heading_deg": 0.0, "beta_deg": 0.0}
     assert resolved["path"]["turn"] == "auto" and resolved["path"]["v_straight"] == 1.92
