@@ -4,20 +4,25 @@ A command computed at time t takes effect at t + command_delay_s (CAN cycle, ECU
 the newest estimate is for an earlier instant (the measurement's time stamp). The predictor carries
 the estimate forward over that gap with the commands already sent, each in force from the instant
 it took effect. The model is the paper's, with the plant's servo lags where configured
-(controller.model.actuated_dynamics)."""
+(controller.model.actuated_xdot), and three model-error states an estimator may learn: the
+trailer's d2 (the plant's trailer may be longer than the controller's) and a constant world-frame
+drift (w_x, w_y) of the whole vehicle, e.g. sliding down a side slope; each is constant in the
+prediction."""
 
 from __future__ import annotations
 
 import bisect
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
 
-from controller.model import NU, NX, VehicleParams, actuated_dynamics
+from controller.model import ACTUATED_STATE_NAMES, NU, NX, VehicleParams, actuated_xdot
 
-NXA = NX + 3  # with gamma_cmd, phi_cmd, v_act
+EXTENDED_STATE_NAMES: tuple[str, ...] = (*ACTUATED_STATE_NAMES, "d2", "w_x", "w_y")
+NXA = len(EXTENDED_STATE_NAMES)  # the six, gamma_cmd, phi_cmd, v_act, d2, w_x, w_y
+D2, WX, WY = NX + 3, NX + 4, NX + 5
 MAX_SUBSTEP_S = 0.025  # RK4 step: a quarter of Ts, an eighth of a 0.2 s lag
 
 
@@ -44,8 +49,8 @@ class Predictor:
     """x(t0) -> x(t1) under a known input, with its Jacobian (RK4 on the actuated model)."""
 
     def __init__(self, vehicle: VehicleParams, lags: Lags) -> None:
-        f = actuated_dynamics(vehicle, lags.tau_gamma, lags.tau_phi, lags.tau_v)
         x, u, dt = ca.SX.sym("x", NXA), ca.SX.sym("u", NU), ca.SX.sym("dt")
+        f = ca.Function("f", [x, u], [_xdot(vehicle, lags, x, u)])
         steps = 4
         h = dt / steps
         xn = x
@@ -73,6 +78,28 @@ class Predictor:
             xn, J = self._step_jac(x, u, h)
             x, A = np.asarray(xn).ravel(), np.asarray(J) @ A
         return x, A
+
+
+def _xdot(vehicle: VehicleParams, lags: Lags, x: ca.SX, u: ca.SX) -> ca.SX:
+    """The actuated model with d2 = x[D2] and the drift (w_x, w_y) added to the trailer axle's
+    velocity (a translation of the whole vehicle; the angles do not feel it)."""
+    params = replace(vehicle, d2=1.0)  # a valid copy; its d2 is swapped for the symbol below
+    object.__setattr__(params, "d2", x[D2])
+    xdot = actuated_xdot(params, x, u, lags.tau_gamma, lags.tau_phi, lags.tau_v)
+    drift = ca.vertcat(x[WX], x[WY], ca.SX.zeros(NXA - 2))
+    return ca.vertcat(xdot, ca.SX.zeros(3)) + drift
+
+
+def extended(x: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
+    """A six-state (or actuated nine-state) vector as the predictor's: lag states at their
+    joints, the nominal d2, no drift."""
+    xa = np.zeros(NXA)
+    xa[: len(x)] = x
+    if len(x) == NX:
+        xa[NX], xa[NX + 1] = x[3], x[5]
+    if len(x) <= D2:
+        xa[D2] = vehicle.d2
+    return xa
 
 
 def _pieces(dt: float) -> list[float]:

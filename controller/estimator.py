@@ -1,8 +1,12 @@
 """EKF state estimator on the paper's model and the tractor's sensor model.
 
-State: the plant's six [x_t, y_t, theta_r, gamma, beta, phi] plus the servo-lag states
+State: the plant's six [x_t, y_t, theta_r, gamma, beta, phi], the servo-lag states
 [gamma_cmd, phi_cmd, v_act] (controller.delay.Predictor; with no lags configured they just follow
-the commands). Readings (contract.measurement) are checked one by one before anything is fused:
+the commands) and the model-error states [d2, w_x, w_y]: the trailer's hitch-to-axle length
+(observable from the hitch angle's response in turns: a plant trailer longer than the
+controller's shifts the trailer axle along the row) and a world-frame drift (a side slope; offset-
+free tracking). Either is held at its nominal value (d2 = the controller's, no drift) when its
+estimation is off. Readings (contract.measurement) are checked one by one before anything is fused:
 non-finite, out of range, from the future, out of order or duplicated (per sensor), stale (older
 than max_age_s), no fix, or an outlier by the innovation's Mahalanobis distance (chi-square gate).
 Each rejection is counted and logged; a rejected reading changes nothing. Readings are fused in
@@ -22,7 +26,17 @@ import casadi as ca
 import numpy as np
 
 from contract.measurement import Reading
-from controller.delay import MAX_SUBSTEP_S, NXA, CommandHistory, Lags, Predictor
+from controller.delay import (
+    D2,
+    MAX_SUBSTEP_S,
+    NXA,
+    WX,
+    WY,
+    CommandHistory,
+    Lags,
+    Predictor,
+    extended,
+)
 from controller.model import ACTUATED_STATE_NAMES, VehicleParams
 
 log = logging.getLogger("tractor_sil.estimator")
@@ -66,6 +80,13 @@ class EstimatorConfig:
     max_age_s: float = 0.5  # an older reading is stale
     fusion_delay_s: float = 0.0  # hold readings this long, then fuse them in time order
     position_timeout_s: float = 3.0  # without a valid position this long: controlled stop
+    # model-error states: initial sigma and random-walk density; off = held at nominal
+    estimate_d2: bool = True
+    d2_std: float = 0.05  # m: a trailer 4 % off the controller's d2 at 1 sigma
+    d2_process_std: float = 0.002  # m/sqrt(s)
+    estimate_drift: bool = False
+    drift_std: float = 0.05  # m/s
+    drift_process_std: float = 0.005  # m/s/sqrt(s)
 
     def __post_init__(self) -> None:
         if self.gnss_body not in BODIES:
@@ -78,12 +99,25 @@ class EstimatorConfig:
             raise ValueError("estimator.lags must be a Lags")
         for name in ("process_std", "initial_std"):
             values = getattr(self, name)
-            if len(values) != NXA:
-                raise ValueError(f"estimator.{name} needs {NXA} values {ACTUATED_STATE_NAMES}")
+            if len(values) != len(ACTUATED_STATE_NAMES):
+                raise ValueError(
+                    f"estimator.{name} needs {len(ACTUATED_STATE_NAMES)} values "
+                    f"{ACTUATED_STATE_NAMES}"
+                )
             for v in values:
                 _positive(f"estimator.{name}", v)
-        for name in ("max_age_s", "position_timeout_s"):
+        for name in (
+            "max_age_s",
+            "position_timeout_s",
+            "d2_std",
+            "d2_process_std",
+            "drift_std",
+            "drift_process_std",
+        ):
             _positive(f"estimator.{name}", getattr(self, name))
+        for name in ("estimate_d2", "estimate_drift"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"estimator.{name} must be true or false")
         if (
             not isinstance(self.fusion_delay_s, int | float)
             or not 0 <= self.fusion_delay_s < self.max_age_s
@@ -101,7 +135,7 @@ def _antenna(p: VehicleParams, body: str, lever: float) -> ca.Function:
     def e(a: ca.SX) -> ca.SX:
         return ca.vertcat(ca.cos(a), ca.sin(a))
 
-    joint = x[0:2] + p.d2 * e(theta_r - beta) + (p.d1 + p.L_r) * e(theta_r)
+    joint = x[0:2] + x[D2] * e(theta_r - beta) + (p.d1 + p.L_r) * e(theta_r)
     heading = theta_r + gamma if body == "front" else theta_r
     pos = joint + lever * e(heading) if body == "front" else joint - lever * e(heading)
     h = ca.vertcat(pos, heading)
@@ -124,9 +158,10 @@ class Ekf:
         # one call per step: the prediction, its Jacobian and the antenna map at the prediction
         flat = ca.vertcat(xn, ca.vec(ca.jacobian(xn, x)), h, ca.vec(H))  # one output, one copy
         self._predict_h = ca.Function("predict_h", [x, u, dt], [flat])
-        self._q = np.asarray(config.process_std) ** 2
+        initial, process = _model_error_stds(config)
+        self._q = np.concatenate([config.process_std, process]) ** 2
         self.x: np.ndarray | None = None  # None until initialised
-        self.P = np.diag(np.asarray(config.initial_std) ** 2)
+        self.P = np.diag(np.concatenate([config.initial_std, initial]) ** 2)
         self.t = 0.0
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
@@ -137,13 +172,11 @@ class Ekf:
 
     # -- start ------------------------------------------------------------------------------
     def initialise(self, x0: np.ndarray, t: float, P0: np.ndarray | None = None) -> None:
-        x = np.zeros(NXA)
-        x[: len(x0)] = x0
-        if len(x0) == 6:
-            x[6], x[7] = x[3], x[5]
-        self.x, self.t = x, float(t)
+        self.x, self.t = extended(np.asarray(x0, dtype=float), self.vehicle), float(t)
         if P0 is not None:
-            self.P = np.array(P0, dtype=float)
+            P0 = np.array(P0, dtype=float)
+            n = len(P0)  # the first n states' covariance; the model-error states keep theirs
+            self.P[:n, :n] = P0
         self.last_position_t = float(t)
 
     def _initialise_from(self, r: Reading, angles: dict[str, float]) -> None:
@@ -258,6 +291,8 @@ class Ekf:
         PHt = P @ H.T
         K = np.linalg.solve(H @ PHt + R, PHt.T).T
         self.x = x + K @ nu
+        nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
+        self.x[D2] = min(max(self.x[D2], 0.5 * nominal), 2.0 * nominal)
         P = P - K @ PHt.T
         self.P = 0.5 * (P + P.T)  # symmetric; positive definite while R > 0
         self.t = max(self.t, group[0].t)
@@ -283,6 +318,19 @@ class Ekf:
     @property
     def std(self) -> np.ndarray:
         return np.sqrt(np.maximum(np.diag(self.P), 0.0))
+
+
+NOMINAL_STD = 1e-9  # a model-error state whose estimation is off: held at its nominal value
+
+
+def _model_error_stds(c: EstimatorConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Initial sigma and random-walk density of [d2, w_x, w_y]."""
+    d2 = (c.d2_std, c.d2_process_std) if c.estimate_d2 else (NOMINAL_STD, NOMINAL_STD)
+    w = (c.drift_std, c.drift_process_std) if c.estimate_drift else (NOMINAL_STD, NOMINAL_STD)
+    initial = np.array([d2[0], w[0], w[0]])
+    process = np.array([d2[1], w[1], w[1]])
+    assert len(initial) == NXA - D2 and WY == NXA - 1 and WX == D2 + 1
+    return initial, process
 
 
 def _in_range(r: Reading) -> bool:

@@ -67,6 +67,12 @@ def dynamics(p: VehicleParams) -> ca.Function:
     """Continuous-time f(x, u) -> xdot of the trailer-aware model."""
     x = ca.SX.sym("x", NX)
     u = ca.SX.sym("u", NU)
+    return ca.Function("f", [x, u], [trailer_xdot(p, x, u)], ["x", "u"], ["xdot"])
+
+
+def trailer_xdot(p: VehicleParams, x: ca.SX, u: ca.SX) -> ca.SX:
+    """The trailer-aware model's xdot as an expression (p's lengths may be symbols, e.g. an
+    estimator's d2)."""
     theta_r, beta = x[2], x[4]
     theta_t = theta_r - beta
     dtheta_r, v_r, dtheta_t = _rates(p, x, u)
@@ -82,7 +88,7 @@ def dynamics(p: VehicleParams) -> ca.Function:
         dtheta_r - dtheta_t,
         u[2],
     )
-    return ca.Function("f", [x, u], [xdot], ["x", "u"], ["xdot"])
+    return xdot
 
 
 def tractor_dynamics(p: VehicleParams) -> ca.Function:
@@ -209,12 +215,18 @@ def actuated_dynamics(
     """
     xa = ca.SX.sym("xa", NX + 3)
     u = ca.SX.sym("u", NU)
+    xdot = actuated_xdot(p, xa, u, tau_gamma, tau_phi, tau_v)
+    return ca.Function("f_actuated", [xa, u], [xdot], ["x", "u"], ["xdot"])
+
+
+def actuated_xdot(
+    p: VehicleParams, xa: ca.SX, u: ca.SX, tau_gamma: float, tau_phi: float, tau_v: float
+) -> ca.SX:
+    """actuated_dynamics' xdot as an expression of its first NX + 3 states."""
     gamma_cmd, phi_cmd, v_act = xa[NX], xa[NX + 1], xa[NX + 2]
     v = v_act if tau_v > 0 else u[0]
     w1 = (gamma_cmd - xa[3]) / tau_gamma if tau_gamma > 0 else u[1]
     w2 = (phi_cmd - xa[5]) / tau_phi if tau_phi > 0 else u[2]
-    xdot = dynamics(p)(xa[:NX], ca.vertcat(v, w1, w2))
+    xdot = trailer_xdot(p, xa[:NX], ca.vertcat(v, w1, w2))
     dv = (u[0] - v_act) / tau_v if tau_v > 0 else 0.0
-    return ca.Function(
-        "f_actuated", [xa, u], [ca.vertcat(xdot, u[1], u[2], dv)], ["x", "u"], ["xdot"]
-    )
+    return ca.vertcat(xdot, u[1], u[2], dv)

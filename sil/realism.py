@@ -45,9 +45,14 @@ class Realism:
         return self.sensing.clock_delay_s if self.sensing is not None else 0.0
 
     def without_hitch_sensor(self) -> Realism:
+        """No beta sensor; then d2 is unobservable too (the tractor's motion does not depend on
+        the trailer), so the estimator holds it at the controller's value."""
         assert self.sensors is not None
         angles = tuple(a for a in self.sensors.angles if a.joint != "beta")
-        return replace(self, sensors=replace(self.sensors, angles=angles))
+        sensing = self.sensing
+        if sensing is not None:
+            sensing = replace(sensing, estimator=replace(sensing.estimator, estimate_d2=False))
+        return replace(self, sensors=replace(self.sensors, angles=angles), sensing=sensing)
 
     def with_controller(self, robust: bool) -> Realism:
         """The same plant with today's controller (robust=False: it is handed the true state)."""
@@ -93,7 +98,12 @@ def realistic(
     actuators = ActuatorConfig(
         rate_limit=VALVE_RATE_FRACTION * nmpc.omega_max, delay_steps=delay_steps
     )
-    estimator = EstimatorConfig(gnss_body="front", gnss_lever_arm=GNSS_LEVER_ARM_M, lags=lags)
+    estimator = EstimatorConfig(
+        gnss_body="front",
+        gnss_lever_arm=GNSS_LEVER_ARM_M,
+        lags=lags,
+        estimate_d2=hitch_sigma is not None,  # observable from the hitch angle's response only
+    )
     return Realism(
         sensors=sensors,
         actuators=actuators,

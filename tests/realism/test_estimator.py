@@ -38,17 +38,18 @@ def _drive(ekf: Ekf, suite: SensorSuite, steps: int, params: dict | None = None)
     return x
 
 
-def _suite(hitch: bool, seed: int = 1) -> SensorSuite:
+def _suite(hitch: bool, seed: int = 1, plant: VehicleParams | None = None) -> SensorSuite:
     angles = (AngleSensor("gamma"), AngleSensor("phi"))
     angles += (AngleSensor("beta", math.radians(0.2)),) if hitch else ()
-    return SensorSuite(SensorsConfig(GnssSensor(), angles, seed=seed), VehicleParams(), TS)
+    config = SensorsConfig(GnssSensor(), angles, seed=seed)
+    return SensorSuite(config, plant or VehicleParams(), TS)
 
 
 @pytest.mark.parametrize("hitch", [True, False])
 def test_converges_from_a_wrong_beta_and_a_wrong_heading(hitch: bool) -> None:
     ekf = Ekf(EstimatorConfig(), VehicleParams(), CommandHistory())
     wrong = np.array([0.3, -0.2, 0.15, 0.0, 0.25, 0.0])  # heading 8.6 deg, beta 14 deg off
-    P0 = np.diag([0.5, 0.5, 0.2, 0.01, 0.3, 0.01, 0.01, 0.01, 0.5]) ** 2
+    P0 = np.diag([0.5, 0.5, 0.2, 0.01, 0.3, 0.01, 0.01, 0.01, 0.5]) ** 2  # the actuated nine
     ekf.initialise(wrong, 0.0, P0)
     truth = _drive(ekf, _suite(hitch), 150)
     assert ekf.x is not None
@@ -166,3 +167,18 @@ def test_too_long_without_a_position_ends_in_the_controlled_stop() -> None:
     assert set(modes[:25]) == {"nmpc"}  # the fix is lost at 2.0 s; 0.5 s are tolerated
     assert set(modes[27:]) == {"stop"} and sensed.guidance.stopping and sensed.position_lost
     assert sensed.ekf.rejected["no_fix"] > 10
+
+
+def test_learns_a_longer_trailer_from_the_hitch_angle_and_holds_it_without_one() -> None:
+    """The plant's d2 is 5 % longer than the drawing: with a hitch sensor the weaving path's
+    hitch-angle response reveals it; without one d2 is unobservable and stays nominal."""
+    plant_d2 = 1.05 * VehicleParams().d2
+    plant = VehicleParams(d2=plant_d2)  # the sensors sit on the real vehicle
+    learned = Ekf(EstimatorConfig(), VehicleParams(), CommandHistory())
+    truth = _drive(learned, _suite(True, plant=plant), 200, {"d2": plant_d2})
+    assert learned.x is not None
+    assert abs(learned.x[9] - plant_d2) < 0.3 * (plant_d2 - VehicleParams().d2)
+    assert np.hypot(*(learned.x[:2] - truth[:2])) < 0.03  # the trailer axle where it really is
+    held = Ekf(EstimatorConfig(estimate_d2=False), VehicleParams(), CommandHistory())
+    _drive(held, _suite(True, plant=plant), 50, {"d2": plant_d2})
+    assert held.x is not None and held.x[9] == pytest.approx(VehicleParams().d2, abs=1e-6)
