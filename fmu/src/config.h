@@ -24,7 +24,7 @@ typedef enum {
     /* parameters */
     VR_L_F, VR_L_R, VR_D1, VR_D2, VR_GAMMA_MAX, VR_PHI_MAX,
     VR_X_T0, VR_Y_T0, VR_THETA_R0, VR_GAMMA0, VR_BETA0, VR_PHI0, VR_V_F0,
-    VR_TAU_GAMMA, VR_TAU_PHI, VR_TAU_V, VR_H_MAX, VR_BETA_MAX,
+    VR_TAU_GAMMA, VR_TAU_PHI, VR_TAU_V, VR_H_MAX, VR_BETA_MAX, VR_DRIFT_X, VR_DRIFT_Y,
     N_REALS
 } ValueReference;
 
@@ -101,6 +101,8 @@ static const VariableInfo VARIABLES[N_REALS] = {
     [VR_TAU_V] = {"tau_v", KIND_PARAMETER, 0.0, AT_LEAST(0.0)},
     [VR_H_MAX] = {"h_max", KIND_PARAMETER, 0.02, 1e-6, 0.1},
     [VR_BETA_MAX] = {"beta_max", KIND_PARAMETER, 90.0 * DEG, AT_LEAST(0.001)},
+    [VR_DRIFT_X] = {"drift_x", KIND_PARAMETER, 0.0, -1.0, 1.0},
+    [VR_DRIFT_Y] = {"drift_y", KIND_PARAMETER, 0.0, -1.0, 1.0},
 };
 
 #endif

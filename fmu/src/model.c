@@ -133,6 +133,11 @@ static void rhs(const ModelData *m, const double *x, const Stops *stops, double 
                 d2 * theta_t_dot * sin(theta_t);
     dx[S_Y_T] = v_r * sin(theta_r) - d1 * theta_r_dot * cos(theta_r) -
                 d2 * theta_t_dot * cos(theta_t);
+    /* A side slope: the whole vehicle slides at a constant world-frame velocity while it moves
+     * (full from 0.1 m/s; a parked vehicle does not slide). */
+    const double moving = fmin(1.0, fabs(v_f) / 0.1);
+    dx[S_X_T] += moving * P(VR_DRIFT_X);
+    dx[S_Y_T] += moving * P(VR_DRIFT_Y);
     dx[S_THETA_R] = theta_r_dot;
     dx[S_GAMMA] = gamma_dot;
     dx[S_BETA] = theta_r_dot - theta_t_dot;

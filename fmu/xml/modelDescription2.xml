@@ -177,6 +177,12 @@
     <ScalarVariable name="beta_max" valueReference="47" description="jackknife limit: a step that would take |beta| beyond it is refused" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" min="0.001" start="1.5707963267948966"/>
     </ScalarVariable>
+    <ScalarVariable name="drift_x" valueReference="48" description="side slope: world-frame x velocity the whole vehicle slides at while it moves (0 = none)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s" min="-1" max="1" start="0.0"/>
+    </ScalarVariable>
+    <ScalarVariable name="drift_y" valueReference="49" description="side slope: world-frame y velocity the whole vehicle slides at while it moves (0 = none)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s" min="-1" max="1" start="0.0"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

@@ -57,6 +57,8 @@
     <Float64 name="tau_v" valueReference="45" description="speed time constant, 0 = no lag" causality="parameter" variability="fixed" initial="exact" unit="s" min="0" start="0.0"/>
     <Float64 name="h_max" valueReference="46" description="largest internal RK4 sub-step (smaller if a lag time constant, the speed or a short trailer needs it)" causality="parameter" variability="fixed" initial="exact" unit="s" min="1e-06" max="0.1" start="0.02"/>
     <Float64 name="beta_max" valueReference="47" description="jackknife limit: a step that would take |beta| beyond it is refused" causality="parameter" variability="fixed" initial="exact" unit="rad" min="0.001" start="1.5707963267948966"/>
+    <Float64 name="drift_x" valueReference="48" description="side slope: world-frame x velocity the whole vehicle slides at while it moves (0 = none)" causality="parameter" variability="fixed" initial="exact" unit="m/s" min="-1" max="1" start="0.0"/>
+    <Float64 name="drift_y" valueReference="49" description="side slope: world-frame y velocity the whole vehicle slides at while it moves (0 = none)" causality="parameter" variability="fixed" initial="exact" unit="m/s" min="-1" max="1" start="0.0"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="1" dependencies=""/>

@@ -135,6 +135,7 @@ OUT_OF_RANGE_PARAMETERS = [
     ({"h_max": 0.0}, "h_max = 0 is out of range [1e-06, 0.1]"),
     ({"h_max": 100.0}, "h_max = 100 is out of range"),
     ({"beta_max": 0.0}, "beta_max = 0 is out of range [0.001, inf]"),
+    ({"drift_y": 1.5}, "drift_y = 1.5 is out of range [-1, 1]"),
 ]
 # each value in range, together unusable: refused by ExitInitializationMode
 BAD_PARAMETERS = [

@@ -35,6 +35,8 @@ PARAMETERS = [
     "tau_v",
     "h_max",
     "beta_max",
+    "drift_x",
+    "drift_y",
 ]
 # the schedule reverses with beta already large: the hitch passes 90 degrees (kinematics only,
 # the jackknife limit is widened for these accuracy checks)

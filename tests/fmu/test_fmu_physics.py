@@ -142,6 +142,23 @@ def test_straight_line() -> None:
     assert out["theta_r"] == out["theta_t"] == heading
 
 
+def test_a_side_slope_slides_the_whole_vehicle_only_while_it_moves() -> None:
+    heading, drift = 0.7, (0.02, -0.05)
+    params = {"drift_x": drift[0], "drift_y": drift[1]}
+    with FmuPlant(params=params, initial={"theta_r": heading}) as plant:
+        for _ in range(10):
+            plant.do_step(0.1)  # parked: no slide
+        assert plant.outputs()["x_t"] == plant.outputs()["y_t"] == 0.0
+        plant.set_inputs(1.5, 0.0, 0.0)
+        for _ in range(100):
+            plant.do_step(0.1)
+        out = plant.outputs()
+    assert out["x_t"] == pytest.approx(15.0 * math.cos(heading) + 10 * drift[0], abs=1e-9)
+    assert out["y_t"] == pytest.approx(15.0 * math.sin(heading) + 10 * drift[1], abs=1e-9)
+    assert out["x_f"] - out["x_t"] == pytest.approx(3.9 * math.cos(heading), abs=1e-9)  # rigid
+    assert out["beta"] == out["gamma"] == 0.0 and out["theta_r"] == heading
+
+
 def instantaneous_centre(out: dict[str, float]) -> np.ndarray:
     """Intersection of the rear axle line and the front wheel axis (the no-slip ICR)."""
     pr = np.array([out["x_r"], out["y_r"]])
