@@ -132,10 +132,19 @@ class Guidance:
         self._vs_last = 0.0  # progress rate of the last command
         self._last_point = np.zeros(2)  # controlled point at the last progress measurement
 
-    def step(self, x_plant: np.ndarray, t: int, u_applied: np.ndarray | None = None) -> Command:
+    def step(
+        self,
+        x_plant: np.ndarray,
+        t: int,
+        u_applied: np.ndarray | None = None,
+        drift: np.ndarray | None = None,
+    ) -> Command:
         """Command for step t from the plant's trailer-aware state [x_t, y_t, theta_r, gamma, beta, phi].
 
         u_applied: the command actually in force (default: our own last command), for Δu₀.
+        drift: an estimated world-frame slide of the whole vehicle (m/s, e.g. a side slope; time
+        formulation). The kinematics are translation-invariant, so the slid trajectory is the
+        model's plus drift·t: tracking the window shifted by -drift·t is exact, offset-free.
         """
         x = np.asarray(x_plant, dtype=float) if np.shape(x_plant) == (NX,) else x_plant
         beta_reason = self._beta_out_of_range(x)
@@ -154,6 +163,8 @@ class Guidance:
         z = plant_to_controller(self.config.vehicle, self.config.model, x)
         if self.path is None:
             window = reference_window(self.reference, int(t), self.config.N)
+            if drift is not None:
+                window = _slid(window, _valid_drift(drift), self.config.Ts)
             z[2] += 2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))  # path's branch
             result = self._solve(z, window, self.u_last.copy())
         else:
@@ -328,6 +339,23 @@ class Guidance:
             r.u_plan,
             math.nan if self.progress is None else self.progress - self.approach_m,
         )
+
+
+def _valid_drift(drift: np.ndarray) -> np.ndarray:
+    try:
+        w = np.asarray(drift, dtype=float)
+    except (TypeError, ValueError):
+        w = np.array([np.nan])
+    if w.shape != (2,) or not np.all(np.isfinite(w)) or np.hypot(*w) > 1.0:
+        raise ValueError(f"drift must be 2 finite numbers (m/s, |drift| <= 1), got {drift!r}")
+    return w
+
+
+def _slid(window: np.ndarray, drift: np.ndarray, Ts: float) -> np.ndarray:
+    """The window's positions moved by -drift·t, node i at t = i·Ts (a copy)."""
+    shifted = window.copy()
+    shifted[:, 0:2] -= np.outer(np.arange(len(window)) * Ts, drift)
+    return shifted
 
 
 def _rate_limited(target: np.ndarray, last: np.ndarray, du_max: np.ndarray) -> np.ndarray:

@@ -5,7 +5,8 @@ effect at t + command_delay_s, so the NMPC starts from the estimate predicted to
 (with the commands already sent) and tracks the reference from that step on. Until the first
 GNSS fix the command is a standstill; without a valid position for position_timeout_s the
 guidance latches its controlled stop. Each piece can be switched off: `compensate=False` hands
-the NMPC the estimate as it is (at its time stamp)."""
+the NMPC the estimate as it is (at its time stamp). With the drift estimated (a side slope), the
+NMPC tracks its window shifted against the drift: no steady offset."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from contract.measurement import Reading
-from controller.delay import CommandHistory, Predictor, predict
+from controller.delay import WX, WY, CommandHistory, Predictor, predict
 from controller.estimator import Ekf, EstimatorConfig
 from controller.guidance import Command, Guidance
 
@@ -109,4 +110,5 @@ class SensedGuidance:
                 log.error("estimate diverged (%s): controlled stop", x[:6])
             self.guidance.stopping = True  # a diverged estimate is no state to steer by
             return self.guidance.standstill(k, "estimate diverged: controlled stop")
-        return self.guidance.step(x[:6], step)
+        drift = x[WX : WY + 1] if self.config.estimator.estimate_drift else None
+        return self.guidance.step(x[:6], step, drift=drift)

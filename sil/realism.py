@@ -145,6 +145,16 @@ def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
     )
 
 
+def with_side_slope(base: Realism, drift: tuple[float, float], estimate: bool = True) -> Realism:
+    """The profile on a side slope: the whole vehicle slides at `drift` (world-frame m/s) while
+    it moves; `estimate`: the robust controller estimates the slide and tracks offset-free."""
+    params = {**base.fmu_params, "drift_x": float(drift[0]), "drift_y": float(drift[1])}
+    sensing = base.sensing
+    if sensing is not None:
+        sensing = replace(sensing, estimator=replace(sensing.estimator, estimate_drift=estimate))
+    return replace(base, fmu_params=params, sensing=sensing)
+
+
 def gnss_degraded(
     base: Realism, float_s: tuple[float, float], dropout_s: tuple[float, float]
 ) -> Realism:
