@@ -34,6 +34,8 @@ from sil.plant_node import _plant_geometry  # noqa: E402
 from sil.realism import realistic  # noqa: E402
 from sil.sensors import SensorSuite  # noqa: E402
 
+IDLE_FAST_SOLVE_MS = 2.55  # NOTES.md: the fast solver's median on the paper field, idle host
+
 
 class TimedSensed(SensedGuidance):
     """Times the estimator and the prediction apart from the solve inside one step."""
@@ -74,8 +76,15 @@ def main() -> None:
     est, solve = np.array(sensed.estimate_ms[5:]), np.array(sensed.solve_ms[5:])
     for name, ms in (("estimator + prediction", est), ("fast NMPC solve", solve)):
         print(f"{name:24s} median {np.median(ms):.3f} ms  p95 {np.percentile(ms, 95):.3f} ms")
-    print(f"ratio (median) estimator+prediction / solve: {np.median(est) / np.median(solve):.3f}")
-    print(f"budget 0.2 ms per step: {'met' if np.median(est) <= 0.2 else 'NOT met'} (median)")
+    ratio = np.median(est) / np.median(solve)
+    print(f"ratio (median) estimator+prediction / solve: {ratio:.3f}")
+    print(f"budget 0.2 ms per step: {'met' if np.median(est) <= 0.2 else 'NOT met'} (median here)")
+    # On a loaded host both slow down alike; the ratio carries over to the idle solve time.
+    scaled = ratio * IDLE_FAST_SOLVE_MS
+    print(
+        f"at the idle fast solve ({IDLE_FAST_SOLVE_MS} ms, NOTES.md) the ratio means "
+        f"{scaled:.3f} ms per step: budget {'met' if scaled <= 0.2 else 'NOT met'} (estimate)"
+    )
 
 
 if __name__ == "__main__":

@@ -88,11 +88,14 @@ class Measurement:
     """The readings delivered at plant step `seq` (sim time t), and the input the plant applied."""
 
     TYPE: ClassVar[str] = "plant_measurement"
-    FIELDS: ClassVar[frozenset[str]] = frozenset(("layout", "seq", "t", "readings", "u_applied"))
+    FIELDS: ClassVar[frozenset[str]] = frozenset(
+        ("layout", "seq", "t", "readings", "u_applied", "clock")
+    )
     seq: int
     t: float
     readings: tuple[Reading, ...]
     u_applied: tuple[float, ...] = (0.0, 0.0, 0.0)  # [v_f, omega1, omega2] as the ECU reports it
+    clock: int | None = None  # the reference step (contract.messages.reference_clock); None: seq
 
     def to_payload(self) -> dict[str, Any]:
         return {
@@ -103,7 +106,7 @@ class Measurement:
             "u_applied": dict(
                 zip(("v_f", "omega1", "omega2"), map(float, self.u_applied), strict=True)
             ),
-        }
+        } | ({} if self.clock is None else {"clock": self.clock})
 
     @classmethod
     def from_payload(cls, obj: Mapping[str, Any]) -> Measurement:
@@ -120,14 +123,25 @@ class Measurement:
             "u_applied",
             ("v_f", "omega1", "omega2"),
         )
+        seq = f.integer(f.require(obj, "seq"), "seq")
         return cls(
-            seq=f.integer(f.require(obj, "seq"), "seq"),
+            seq=seq,
             t=f.finite(f.require(obj, "t"), "t", low=0.0, high=MAX_TIME),
             readings=tuple(
                 Reading.from_payload(r, f"readings[{i}]") for i, r in enumerate(readings)
             ),
             u_applied=u,
+            clock=reference_clock(obj, seq),
         )
+
+
+def reference_clock(obj: Mapping[str, Any], seq: int) -> int | None:
+    """The optional `clock` field: the step of the time-indexed reference the plant is at, i.e.
+    steps since the ECU first engaged (before it, 0: the vehicle may not move, so the reference
+    waits). Equal to seq when the ECU engages at step 0 (lockstep); never above seq."""
+    if "clock" not in obj:
+        return None
+    return f.integer(obj["clock"], "clock", high=seq)
 
 
 @dataclass(frozen=True)

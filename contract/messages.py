@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from contract import fields as f
-from contract.measurement import Measurement, StateEstimate
+from contract.measurement import Measurement, StateEstimate, reference_clock
 
 STATE_NAMES = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")
 INPUT_NAMES = ("v_f", "omega1", "omega2")
@@ -53,27 +53,31 @@ class PlantState:
     """Measured plant state at sim time t (published by the plant, seq k at t = k·Ts)."""
 
     TYPE: ClassVar[str] = "plant_state"
-    FIELDS: ClassVar[frozenset[str]] = frozenset(("seq", "t", "state", "u_applied"))
+    FIELDS: ClassVar[frozenset[str]] = frozenset(("seq", "t", "state", "u_applied", "clock"))
     seq: int
     t: float
     x: tuple[float, ...]  # STATE_NAMES order
     u_applied: tuple[float, ...] = (0.0, 0.0, 0.0)  # what the plant applied over the last step
+    clock: int | None = None  # the reference step (see reference_clock); None: seq
 
     def to_payload(self) -> dict[str, Any]:
-        return {
+        payload = {
             "seq": self.seq,
             "t": self.t,
             "state": _named(STATE_NAMES, self.x),
             "u_applied": _named(INPUT_NAMES, self.u_applied),
         }
+        return payload if self.clock is None else {**payload, "clock": self.clock}
 
     @classmethod
     def from_payload(cls, obj: Mapping[str, Any]) -> PlantState:
+        seq = f.integer(f.require(obj, "seq"), "seq")
         return cls(
-            seq=f.integer(f.require(obj, "seq"), "seq"),
+            seq=seq,
             t=_time(obj),
             x=_state(f.require(obj, "state"), "state"),
             u_applied=_inputs(obj.get("u_applied", dict.fromkeys(INPUT_NAMES, 0.0)), "u_applied"),
+            clock=reference_clock(obj, seq),
         )
 
 

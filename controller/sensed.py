@@ -73,9 +73,11 @@ class SensedGuidance:
         k: int,
         t: float,
         u_applied: np.ndarray | None = None,
+        reference_step: int | None = None,
     ) -> Command:
         """u_applied: the input the ECU reports in force over the last step (None: trust that our
-        commands took effect as sent)."""
+        commands took effect as sent). reference_step: the plant's reference clock for step k
+        (None: k; it waits while the ECU is not yet engaged)."""
         if u_applied is not None and k > 0:
             u = np.asarray(u_applied, dtype=float)
             if u.shape == (3,) and np.all(np.isfinite(u)):
@@ -83,7 +85,7 @@ class SensedGuidance:
         self.ekf.receive(readings, t)
         delay_steps = round(self.config.command_delay_s / self.guidance.config.Ts)
         t_effect = t + self.config.command_delay_s
-        cmd = self._decide(k, t, delay_steps)
+        cmd = self._decide(k if reference_step is None else reference_step, t, delay_steps)
         self.history.record(t_effect, cmd.u)
         return cmd
 

@@ -229,8 +229,9 @@ class NmpcService:
         self._last_seq = state.seq
         try:
             with self._lock:
+                step = state.seq if state.clock is None else state.clock  # the reference's
                 cmd = self.guidance.step(
-                    np.array(state.x), state.seq, u_applied=np.array(state.u_applied)
+                    np.array(state.x), step, u_applied=np.array(state.u_applied)
                 )
                 stopping = self.guidance.stopping
                 config = self.guidance.config
@@ -272,7 +273,8 @@ class NmpcService:
             return
         try:
             with self._lock:
-                cmd = self.sensed.step(m.readings, m.seq, m.t, np.array(m.u_applied))
+                u = np.array(m.u_applied)
+                cmd = self.sensed.step(m.readings, m.seq, m.t, u, reference_step=m.clock)
                 stopping = self.guidance.stopping
                 config = self.guidance.config
                 estimate = self.sensed.last_estimate

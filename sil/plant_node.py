@@ -6,7 +6,10 @@ them; the ECU's receiver rules give the FMU inputs; step the FMU by Ts; report A
 A command that misses its deadline is lost: the ECU keeps its last one until its own timeout,
 which runs in sim time. In real time the ECU runs on the wall clock (seconds since the first
 step), so a plant lagging behind the wall clock cannot understate frame ages. The ECU announces
-its session token before the first plant/state, so the gateway can engage at step 0."""
+its session token before the first plant/state, so the gateway can engage at step 0.
+Each state also carries the reference clock: steps since the ECU first engaged (0 before), so a
+time-indexed reference waits while the vehicle may not move (real time: the engage sequence takes
+wall-clock time while the steps run on; lockstep: engaged at step 0, the clock is seq)."""
 
 from __future__ import annotations
 
@@ -104,6 +107,7 @@ class PlantNode:
         self._history: list[np.ndarray] = []
         self._u_applied = (0.0, 0.0, 0.0)
         self._wall0: float | None = None  # real time: the wall clock of the first step
+        self.engaged_at: int | None = None  # the first step the ECU applied engaged
         self.plant = FmuPlant(fmu, params=config.params, initial=config.initial)
         try:
             self._own_bus = bus is None
@@ -149,16 +153,20 @@ class PlantNode:
         x_true = self.plant.state()
         outputs = self.plant.outputs()
         x_pub = self._measure(x_true)
-        self._state_pub.put(
-            encode(PlantState(seq=k, t=t, x=tuple(map(float, x_pub)), u_applied=self._u_applied))
-        )
+        clock = self.reference_clock(k)
+        u = self._u_applied
+        state = PlantState(seq=k, t=t, x=tuple(map(float, x_pub)), u_applied=u, clock=clock)
+        self._state_pub.put(encode(state))
         if self.sensors is not None:  # published after the truth: the sensed controller's trigger
             readings = self.sensors.step(k, x_true)
-            message = Measurement(seq=k, t=t, readings=readings, u_applied=self._u_applied)
+            message = Measurement(seq=k, t=t, readings=readings, u_applied=u, clock=clock)
             self._measurement_pub.put(encode(message))
         acked = self._receive_command(k, t)
         ecu_t = self._ecu_time(t)
         applied = self.ecu.inputs(ecu_t)
+        if applied.engaged and self.engaged_at is None:
+            self.engaged_at = k
+            log.info("plant: the ECU engaged at step %d: the reference clock starts", k)
         if any(stop.holds(t) for stop in self.config.stops):  # the operator holds the machine
             applied = replace(applied, v_f=0.0, omega1=0.0, omega2=0.0)
         inputs = self.actuators.apply(applied.v_f, applied.omega1, applied.omega2)
@@ -168,6 +176,10 @@ class PlantNode:
         after = self.plant.outputs()
         self.ecu.send_state(ecu_t, after["gamma"], after["phi"], applied.v_f)
         return StepRecord(k, t, x_true, outputs, x_pub, applied, acked)
+
+    def reference_clock(self, k: int) -> int:
+        """The reference step of plant step k: steps since the ECU first engaged, 0 before."""
+        return 0 if self.engaged_at is None else k - self.engaged_at
 
     def _ecu_time(self, t: float) -> float:
         """The ECU's clock: sim time in lockstep, wall time since the first step in real time."""

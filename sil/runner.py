@@ -276,7 +276,7 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     if loop.exit_reason == "completed" and (error := _output_error(context)):
         loop.exit_reason = f"output_error: {error}"  # failed while the files were closed
-    clock = realism.clock_delay_s  # the reference clock the controller tracked (0: step 0)
+    clock = _reference_clock_s(plant, realism)  # the reference clock the controller tracked
     metrics = _metrics(
         loop, reference, recorder.commands, plant, gateway_counts, can_log.frames, clock
     )
@@ -285,7 +285,7 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
         metrics["estimation"] = estimation_metrics(estimates.snapshot(), truth, nmpc.Ts)
     metrics["link"]["duplicate_commands"] = recorder.duplicates
     try:
-        _write(out, loop, reference, recorder.commands, metrics, config, realism)
+        _write(out, loop, reference, recorder.commands, metrics, config, realism, clock)
     except OSError as exc:
         raise RunError(
             f"the run ended ({loop.exit_reason}) but its results could not be written to {out}: "
@@ -501,6 +501,13 @@ class _Applied:
     iterations: int = 0
 
 
+def _reference_clock_s(plant: PlantNode, realism: Realism) -> float:
+    """When the reference clock started, in sim time: the ECU's engagement (the plant's clock
+    waits for it; lockstep: step 0) plus the sensed controller's start delay."""
+    engaged = plant.engaged_at if plant.engaged_at is not None else 0
+    return engaged * plant.config.Ts + realism.clock_delay_s
+
+
 def _as_log(loop: LoopLog, commands: dict[int, Command], clock_s: float = 0.0) -> ClosedLoopLog:
     log_ = ClosedLoopLog()
     for r in loop.records:
@@ -568,15 +575,15 @@ def _write(
     metrics: dict,
     config: RunConfig,
     realism: Realism,
+    clock: float,
 ) -> None:
     values = {f.name: getattr(config, f.name) for f in fields(config)}
     info = {k: (str(v) if isinstance(v, Path) else v) for k, v in values.items()}
     del info["resolved"]
     info["realism"] = _json_safe(asdict(realism))
     info["reference_clock_delay_s"] = realism.clock_delay_s
-    write_outputs(
-        out, _as_log(loop, commands, realism.clock_delay_s), reference, metrics, {"run": info}
-    )
+    info["reference_clock_start_s"] = clock
+    write_outputs(out, _as_log(loop, commands, clock), reference, metrics, {"run": info})
 
 
 def _json_safe(value: object) -> object:
