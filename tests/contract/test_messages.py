@@ -122,3 +122,14 @@ def test_loopback_config_never_multicasts() -> None:
     assert config["connect"]["endpoints"] == ["tcp/127.0.0.1:7448"]
     with pytest.raises(ContractError, match="port"):
         loopback(70000)
+
+
+def test_the_reference_clock_is_optional_and_never_ahead_of_seq() -> None:
+    """plant_state's clock: steps since the ECU engaged (the reference step); absent = seq."""
+    state = PlantState(seq=30, t=3.0, x=STATE, clock=12)
+    assert decode(encode(state), PlantState).clock == 12
+    assert decode(encode(PlantState(seq=30, t=3.0, x=STATE)), PlantState).clock is None
+    base = json.loads(encode(state))
+    for bad, reason in ((31, "outside"), (-1, "outside"), (True, "integer"), (1.5, "integer")):
+        with pytest.raises(ContractError, match=reason):
+            decode(json.dumps({**base, "clock": bad}).encode(), PlantState)
