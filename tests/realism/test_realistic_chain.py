@@ -76,8 +76,10 @@ def test_the_standalone_commands_refuse_realistic_scenarios(
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 9 open: e_x settled 17.7 cm (no hitch sensor: mid-row 19 cm) against the 16 cm "
-    "band; strict, so meeting the bands turns this into a failure to remove the mark",
+    reason="issue 9 open: through the chain e_x settled 16.72 cm at the FIRST turn (d2 is "
+    "learned in it, unobservable on the straight before: 11.34 cm in the later turns); no hitch "
+    "sensor: mid-row 1.02 cm, e_x 16.16 cm (d2 unobservable). Strict: meeting the bands turns "
+    "this into a failure to remove the mark",
 )
 @pytest.mark.parametrize("scenario", ["paper-field-realistic", "paper-field-realistic-no-hitch"])
 def test_full_field_realistic_within_the_paper_bands(scenario: str, tmp_path: Path) -> None:
