@@ -139,6 +139,12 @@ def test_fusion_delay_takes_readings_of_slower_sensors_in_time_order() -> None:
         {"fusion_delay_s": 1.0},
         {"position_timeout_s": math.nan},
         {"gating": "yes"},
+        {"estimate_d2": 1},
+        {"estimate_drift": "on"},
+        {"d2_std": -0.05},
+        {"d2_process_std": math.inf},
+        {"drift_std": 0.0},
+        {"drift_process_std": math.nan},
         {"lags": Lags(tau_gamma=-0.1)} if False else {"lags": None},
     ],
 )
