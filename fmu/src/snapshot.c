@@ -14,7 +14,7 @@ struct Snapshot {
 
 #define MAGIC "TSILSNAP"
 #define MAGIC_SIZE 8
-#define FORMAT_VERSION 2u /* 2: beta_max added, mode stored */
+#define FORMAT_VERSION 3u /* 2: beta_max added, mode stored; 3: drift_x, drift_y added */
 #define BYTE_ORDER_MARK 0x01020304u
 #define HEADER_SIZE (MAGIC_SIZE + 4 * sizeof(uint32_t))
 #define BODY_SIZE ((1 + N_REALS) * sizeof(double))

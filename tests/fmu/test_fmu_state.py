@@ -99,7 +99,7 @@ def test_the_serialised_form_is_the_documented_layout(cs: Fmi2) -> None:
     state = cs.fmu.getFMUstate()
     data = cs.fmu.serializeFMUstate(state)
     magic, version, mark, n_reals, mode = HEADER.unpack_from(data)
-    assert (magic, version, mark, mode) == (b"TSILSNAP", 2, 0x01020304, MODE_STEP)
+    assert (magic, version, mark, mode) == (b"TSILSNAP", 3, 0x01020304, MODE_STEP)
     assert n_reals == 1 + len(cs.vr)  # time and every variable of the FMI 2 model description
     assert len(data) == HEADER.size + 8 * (1 + n_reals) + 8
     assert struct.unpack_from("=Q", data, len(data) - 8)[0] == fnv1a(data[:-8])
@@ -181,7 +181,7 @@ def corruptions(data: bytes, vr: dict[str, int]) -> dict[str, tuple[bytes, str]]
         "too long": (data + b"\0", "wrong size"),
         "bad magic": (resealed(b"XXXXXXXX" + body[8:]), "bad magic"),
         "newer format": (
-            resealed(body[:8] + struct.pack("=I", 3) + body[12:]),
+            resealed(body[:8] + struct.pack("=I", 4) + body[12:]),
             "format version",
         ),
         "byte order": (
