@@ -137,8 +137,8 @@ class Measurement:
 
 def reference_clock(obj: Mapping[str, Any], seq: int) -> int | None:
     """The optional `clock` field: the step of the time-indexed reference the plant is at, i.e.
-    steps since the ECU first engaged (before it, 0: the vehicle may not move, so the reference
-    waits). Equal to seq when the ECU engages at step 0 (lockstep); never above seq."""
+    steps since the engaged ECU first applied a speed (before it, 0: the reference waits for the
+    vehicle). Equal to seq when the ECU drives from step 0 (lockstep); never above seq."""
     if "clock" not in obj:
         return None
     return f.integer(obj["clock"], "clock", high=seq)

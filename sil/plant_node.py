@@ -7,9 +7,10 @@ A command that misses its deadline is lost: the ECU keeps its last one until its
 which runs in sim time. In real time the ECU runs on the wall clock (seconds since the first
 step), so a plant lagging behind the wall clock cannot understate frame ages. The ECU announces
 its session token before the first plant/state, so the gateway can engage at step 0.
-Each state also carries the reference clock: steps since the ECU first engaged (0 before), so a
-time-indexed reference waits while the vehicle may not move (real time: the engage sequence takes
-wall-clock time while the steps run on; lockstep: engaged at step 0, the clock is seq)."""
+Each state also carries the reference clock: steps since the engaged ECU first applied a speed
+(0 before), so a time-indexed reference waits until the vehicle moves (real time: the engage
+sequence and the first commands take wall-clock time while the steps run on; lockstep: the ECU
+drives from step 0, the clock is seq)."""
 
 from __future__ import annotations
 
@@ -107,7 +108,7 @@ class PlantNode:
         self._history: list[np.ndarray] = []
         self._u_applied = (0.0, 0.0, 0.0)
         self._wall0: float | None = None  # real time: the wall clock of the first step
-        self.engaged_at: int | None = None  # the first step the ECU applied engaged
+        self.clock_start: int | None = None  # the first step the engaged ECU applied a speed
         self.plant = FmuPlant(fmu, params=config.params, initial=config.initial)
         try:
             self._own_bus = bus is None
@@ -164,9 +165,9 @@ class PlantNode:
         acked = self._receive_command(k, t)
         ecu_t = self._ecu_time(t)
         applied = self.ecu.inputs(ecu_t)
-        if applied.engaged and self.engaged_at is None:
-            self.engaged_at = k
-            log.info("plant: the ECU engaged at step %d: the reference clock starts", k)
+        if self.clock_start is None and applied.engaged and applied.v_f != 0.0:
+            self.clock_start = k
+            log.info("plant: the vehicle moves from step %d: the reference clock starts", k)
         if any(stop.holds(t) for stop in self.config.stops):  # the operator holds the machine
             applied = replace(applied, v_f=0.0, omega1=0.0, omega2=0.0)
         inputs = self.actuators.apply(applied.v_f, applied.omega1, applied.omega2)
@@ -178,8 +179,8 @@ class PlantNode:
         return StepRecord(k, t, x_true, outputs, x_pub, applied, acked)
 
     def reference_clock(self, k: int) -> int:
-        """The reference step of plant step k: steps since the ECU first engaged, 0 before."""
-        return 0 if self.engaged_at is None else k - self.engaged_at
+        """The reference step of plant step k: steps since the vehicle first moved, 0 before."""
+        return 0 if self.clock_start is None else k - self.clock_start
 
     def _ecu_time(self, t: float) -> float:
         """The ECU's clock: sim time in lockstep, wall time since the first step in real time."""

@@ -502,10 +502,11 @@ class _Applied:
 
 
 def _reference_clock_s(plant: PlantNode, realism: Realism) -> float:
-    """When the reference clock started, in sim time: the ECU's engagement (the plant's clock
-    waits for it; lockstep: step 0) plus the sensed controller's start delay."""
-    engaged = plant.engaged_at if plant.engaged_at is not None else 0
-    return engaged * plant.config.Ts + realism.clock_delay_s
+    """When the reference clock started, in sim time: the first step the engaged ECU applied a
+    speed (the plant's clock waits for it; lockstep: step 0) plus the sensed controller's start
+    delay."""
+    start = plant.clock_start if plant.clock_start is not None else 0
+    return start * plant.config.Ts + realism.clock_delay_s
 
 
 def _as_log(loop: LoopLog, commands: dict[int, Command], clock_s: float = 0.0) -> ClosedLoopLog:

@@ -125,7 +125,7 @@ def test_loopback_config_never_multicasts() -> None:
 
 
 def test_the_reference_clock_is_optional_and_never_ahead_of_seq() -> None:
-    """plant_state's clock: steps since the ECU engaged (the reference step); absent = seq."""
+    """plant_state's clock: steps since the vehicle first moved (the reference step); absent = seq."""
     state = PlantState(seq=30, t=3.0, x=STATE, clock=12)
     assert decode(encode(state), PlantState).clock == 12
     assert decode(encode(PlantState(seq=30, t=3.0, x=STATE)), PlantState).clock is None

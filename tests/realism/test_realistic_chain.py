@@ -29,7 +29,7 @@ def test_the_robust_controller_keeps_the_row_band_on_a_realistic_tractor(
     assert metrics["tracking"]["world"]["ey_straight_mid_max"] < 0.01
     run = json.loads((out / "run.json").read_text())["run"]
     assert run["reference_clock_delay_s"] == pytest.approx(0.4)
-    assert run["reference_clock_start_s"] == pytest.approx(0.4)  # lockstep: engaged at step 0
+    assert run["reference_clock_start_s"] == pytest.approx(0.4)  # lockstep: moving from step 0
     assert run["realism"]["fmu_params"]["d2"] == pytest.approx(1.365)
 
 
