@@ -89,13 +89,14 @@ class Measurement:
 
     TYPE: ClassVar[str] = "plant_measurement"
     FIELDS: ClassVar[frozenset[str]] = frozenset(
-        ("layout", "seq", "t", "readings", "u_applied", "run")
+        ("layout", "seq", "t", "readings", "u_applied", "run", "clock")
     )
     seq: int
     t: float
     readings: tuple[Reading, ...]
     u_applied: tuple[float, ...] = (0.0, 0.0, 0.0)  # [v_f, omega1, omega2] as the ECU reports it
     run: str = ""  # the plant run's id, as in plant_state
+    clock: int | None = None  # the reference step (contract.messages.reference_clock); None: seq
 
     def to_payload(self) -> dict[str, Any]:
         return {
@@ -107,7 +108,7 @@ class Measurement:
                 zip(("v_f", "omega1", "omega2"), map(float, self.u_applied), strict=True)
             ),
             "run": self.run,
-        }
+        } | ({} if self.clock is None else {"clock": self.clock})
 
     @classmethod
     def from_payload(cls, obj: Mapping[str, Any]) -> Measurement:
@@ -124,15 +125,26 @@ class Measurement:
             "u_applied",
             ("v_f", "omega1", "omega2"),
         )
+        seq = f.integer(f.require(obj, "seq"), "seq")
         return cls(
-            seq=f.integer(f.require(obj, "seq"), "seq"),
+            seq=seq,
             t=f.finite(f.require(obj, "t"), "t", low=0.0, high=MAX_TIME),
             readings=tuple(
                 Reading.from_payload(r, f"readings[{i}]") for i, r in enumerate(readings)
             ),
             u_applied=u,
             run=f.run_id(obj.get("run", "")),
+            clock=reference_clock(obj, seq),
         )
+
+
+def reference_clock(obj: Mapping[str, Any], seq: int) -> int | None:
+    """The optional `clock` field: the step of the time-indexed reference the plant is at, i.e.
+    steps since the engaged ECU first applied a speed (before it, 0: the reference waits for the
+    vehicle). Equal to seq when the ECU drives from step 0 (lockstep); never above seq."""
+    if "clock" not in obj:
+        return None
+    return f.integer(obj["clock"], "clock", high=seq)
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,11 @@ them; the ECU's receiver rules give the FMU inputs; step the FMU by Ts; report A
 A command that misses its deadline is lost: the ECU keeps its last one until its own timeout,
 which runs in sim time. In real time the ECU runs on the wall clock (seconds since the first
 step), so a plant lagging behind the wall clock cannot understate frame ages. The ECU announces
-its session token before the first plant/state, so the gateway can engage at step 0."""
+its session token before the first plant/state, so the gateway can engage at step 0.
+Each state also carries the reference clock: steps since the engaged ECU first applied a speed
+(0 before), so a time-indexed reference waits until the vehicle moves (real time: the engage
+sequence and the first commands take wall-clock time while the steps run on; lockstep: the ECU
+drives from step 0, the clock is seq)."""
 
 from __future__ import annotations
 
@@ -108,6 +112,7 @@ class PlantNode:
         self._u_applied = (0.0, 0.0, 0.0)
         self._wall0: float | None = None  # real time: the wall clock of the first step
         self.run_id = secrets.token_hex(8)  # in every sample: controller and gateway reset for it
+        self.clock_start: int | None = None  # the first step the engaged ECU applied a speed
         self.plant = FmuPlant(
             fmu,
             params=config.params,
@@ -158,24 +163,24 @@ class PlantNode:
         x_true = self.plant.state()
         outputs = self.plant.outputs()
         x_pub = self._measure(x_true)
-        self._state_pub.put(
-            encode(
-                PlantState(
-                    seq=k,
-                    t=t,
-                    x=tuple(map(float, x_pub)),
-                    u_applied=self._u_applied,
-                    run=self.run_id,
-                )
-            )
+        clock = self.reference_clock(k)
+        u = self._u_applied
+        state = PlantState(
+            seq=k, t=t, x=tuple(map(float, x_pub)), u_applied=u, clock=clock, run=self.run_id
         )
+        self._state_pub.put(encode(state))
         if self.sensors is not None:  # published after the truth: the sensed controller's trigger
             readings = self.sensors.step(k, x_true)
-            message = Measurement(k, t, readings, self._u_applied, run=self.run_id)
+            message = Measurement(
+                seq=k, t=t, readings=readings, u_applied=u, clock=clock, run=self.run_id
+            )
             self._measurement_pub.put(encode(message))
         acked = self._receive_command(k, t)
         ecu_t = self._ecu_time(t)
         applied = self.ecu.inputs(ecu_t)
+        if self.clock_start is None and applied.engaged and applied.v_f != 0.0:
+            self.clock_start = k
+            log.info("plant: the vehicle moves from step %d: the reference clock starts", k)
         if any(stop.holds(t) for stop in self.config.stops):  # the operator holds the machine
             applied = replace(applied, v_f=0.0, omega1=0.0, omega2=0.0)
         inputs = self.actuators.apply(applied.v_f, applied.omega1, applied.omega2)
@@ -185,6 +190,10 @@ class PlantNode:
         after = self.plant.outputs()
         self.ecu.send_state(ecu_t, after["gamma"], after["phi"], applied.v_f)
         return StepRecord(k, t, x_true, outputs, x_pub, applied, acked)
+
+    def reference_clock(self, k: int) -> int:
+        """The reference step of plant step k: steps since the vehicle first moved, 0 before."""
+        return 0 if self.clock_start is None else k - self.clock_start
 
     def _ecu_time(self, t: float) -> float:
         """The ECU's clock: sim time in lockstep, wall time since the first step in real time."""
