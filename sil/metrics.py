@@ -6,7 +6,9 @@ path point, found by following the trailer's own progress (ReferencePath.follow)
 measured, never clipped; `missed_m` is the path length the trailer never came within
 `COVER_RADIUS` of, `completed` the covered fraction (over every logged sample, also after the
 reference's time span). Cross-track counts from `joined_s`, the first time the trailer is within
-COVER_RADIUS of the path (before it: an approach from an off-path start). Samples are split by the reference label (straight / turn); "mid-row" straight samples
+COVER_RADIUS of the path (before it: an approach from an off-path start), as do the trailer's
+speeds on straights and in turns (`speed_*_max`, by the nearest path part, from the logged
+positions). Samples are split by the reference label (straight / turn); "mid-row" straight samples
 are at least `settle_s` from any turn and from the path ends; "settled" excludes the first
 `settle_s` and the final stop (the last `stop_s` of the reference and any time after it).
 """
@@ -38,6 +40,8 @@ METRIC_KEYS = {
             "missed_m",
             "completed",
             "joined_s",
+            "speed_straight_max",
+            "speed_turn_max",
         ),
     },
     "timing": ("solve_ms", "failures"),
@@ -107,6 +111,14 @@ def mid_row_mask(reference: ReferencePath, settle_s: float) -> np.ndarray:
     return (reference.labels == STRAIGHT) & (distance >= settle_s - 1e-9)
 
 
+def _speeds(time: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """The trailer's speed over each logged interval (m/s), credited to the interval's start."""
+    dt = np.diff(np.asarray(time, dtype=float))
+    step = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    speed = np.divide(step, dt, out=np.zeros_like(step), where=dt > 0)
+    return np.append(speed, 0.0) if len(xy) else np.zeros(0)
+
+
 def tracking_metrics(
     reference: ReferencePath,
     time: np.ndarray,
@@ -125,6 +137,7 @@ def tracking_metrics(
     mid_by_position = mid_row_mask(reference, settle_s)[e["sample_at_all"]] & on_path
     straight_near = (e["near_label_all"] == STRAIGHT) & on_path
     turn_near = (e["near_label_all"] == TURN) & on_path
+    speed = _speeds(time, xy)
     return {
         "world": {
             "ey_straight_mid_max": _max_abs(e["ey"][mid]),
@@ -141,6 +154,8 @@ def tracking_metrics(
             "missed_m": missed,
             "completed": completed,
             "joined_s": float(np.asarray(time, dtype=float)[joined]) if joined < len(xy) else None,
+            "speed_straight_max": _max_abs(speed[straight_near]),
+            "speed_turn_max": _max_abs(speed[turn_near]),
         },
     }
 

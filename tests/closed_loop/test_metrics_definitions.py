@@ -20,9 +20,13 @@ def test_exact_tracking_gives_zero_errors_and_exact_keys() -> None:
     assert set(m) == {"tracking", "timing", "steps"}
     for frame, keys in METRIC_KEYS["tracking"].items():
         assert set(m["tracking"][frame]) == set(keys)
-        errors = {k: v for k, v in m["tracking"][frame].items() if k != "completed"}
+        not_errors = ("completed", "speed_straight_max", "speed_turn_max")
+        errors = {k: v for k, v in m["tracking"][frame].items() if k not in not_errors}
         assert all(v == pytest.approx(0.0, abs=1e-9) for v in errors.values())
     assert m["tracking"]["path"]["completed"] == pytest.approx(1.0)
+    # the reference's own speeds: 1.92 m/s on rows, 1.3 m/s in the turns (chords: a bit under)
+    assert m["tracking"]["path"]["speed_straight_max"] == pytest.approx(1.923, abs=0.005)
+    assert m["tracking"]["path"]["speed_turn_max"] == pytest.approx(1.3, abs=0.005)
     assert set(m["timing"]) == {"solve_ms", "failures"}
     assert set(m["timing"]["solve_ms"]) == {"median", "p95", "p99", "max"}
 
