@@ -42,7 +42,7 @@ class StepClock(RunHooks):
 
 
 def direct_overhead(steps: int) -> np.ndarray:
-    config = NmpcConfig(solver="fast")
+    config = NmpcConfig(solver="fast", reference="time")
     reference = scenario_reference("paper-field", config.Ts)
     x0 = start_state(config, reference)
     guidance = Guidance(config, reference)

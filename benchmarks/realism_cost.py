@@ -58,7 +58,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300)
     args = parser.parse_args()
-    nmpc = NmpcConfig(solver="fast")
+    nmpc = NmpcConfig(solver="fast", reference="time")
     reference = scenario_reference("paper-field", nmpc.Ts)
     realism = realistic(nmpc)
     assert realism.sensing is not None and realism.sensors is not None

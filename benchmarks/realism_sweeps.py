@@ -34,7 +34,7 @@ LAGS_S = (0.0, 0.1, 0.2, 0.3, 0.5)
 
 
 def _turn_ey(realism: Realism, steps: int) -> float | None:
-    nmpc = NmpcConfig(solver="fast")
+    nmpc = NmpcConfig(solver="fast", reference="time")
     reference = scenario_reference("paper-field", nmpc.Ts)
     log, _ = run_realistic(nmpc, reference, realism, steps=steps)
     value = metrics_for(log, reference)["tracking"]["world"]["ey_turn_max"]

@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.steps is not None and args.steps < 1:
         parser.error("--steps must be >= 1")
-    config = NmpcConfig()
+    config = NmpcConfig(reference="time")
     fast = PhaseTimer(FastSolver(config.updated(solver="fast")))
     results = {
         "baseline": run("baseline", BaselineSolver(config), config, args.steps),

@@ -37,9 +37,9 @@ class NmpcConfig:
     max_failures: int = 5  # consecutive failed solves before a controlled stop
     obstacles: tuple[Ellipse, ...] = ()  # keep-out ellipses (paper §3), none by default
     max_iter: int = 200  # IPOPT iteration cap of the baseline (a capped solve counts as failed)
-    # "time": the paper's sample per step (default until every case of issue 15 is shown);
-    # "path": the contouring formulation that follows progress along the path.
-    reference: str = "time"
+    # "path" (default): the contouring formulation that follows progress along the path;
+    # "time": the paper's sample per step (the built-in paper-field states it: the paper's numbers)
+    reference: str = "path"
     allow_reverse: bool = False  # False: v_f >= 0 in the OCP (both formulations)
     beta_max: float = _deg(60.0)  # |beta| bound in the OCP; a plant beyond it is stopped
     contour_weight: float = 300.0  # path formulation: lateral error of the controlled point

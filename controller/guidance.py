@@ -128,6 +128,7 @@ class Guidance:
         self.stop_reason = ""
         self.progress: float | None = None  # path formulation: s of the controlled point
         self.path, self.approach_m = self._field_path, 0.0  # the lead-in is planned per start
+        self._entry = 0.0  # progress where the first engagement joins the path
         self._s_plan: np.ndarray | None = None  # progress of the last accepted plan's nodes
         self._vs_last = 0.0  # progress rate of the last command
         self._last_point = np.zeros(2)  # controlled point at the last progress measurement
@@ -193,10 +194,12 @@ class Guidance:
         # the controlled point's heading: the trailer's, or the front wheels'
         trailer = self.config.model == "trailer"
         heading = z[2] - z[BETA] if trailer else z[2] + z[3] + z[5]
+        entry = path.first_entry(z[:2], heading, ON_PATH_M, math.radians(ON_PATH_DEG))
+        if entry is not None:  # standing on the path (the start, or a re-engagement): join there
+            self._entry = entry
+            return ""
         distance = float(np.linalg.norm(z[:2] - path.xy[0]))
         error = path.heading_error(0.0, heading)
-        if distance <= ON_PATH_M and abs(math.degrees(error)) <= ON_PATH_DEG:
-            return ""
         if distance > APPROACH_MAX_M:
             return (
                 f"start {distance:.1f} m from the path start, heading {math.degrees(error):.0f} "
@@ -213,6 +216,7 @@ class Guidance:
         segments: list = [Line(z[:2].copy(), ahead, speed)]
         segments += dubins(ahead, heading, aligned, yaw0, radius, speed)
         segments.append(Line(aligned, path.xy[0].copy(), speed))
+        self._entry = 0.0
         lead = sample_path(segments, cfg.Ts).states()
         self.path = PathTable.from_states(np.vstack([lead[:-1], self.reference]), cfg.Ts)
         self.approach_m = self.path.length - path.length  # the field part is the same chords
@@ -229,8 +233,9 @@ class Guidance:
                 return _failed(f"refused: {refusal}", N)
         path = self.path
         assert path is not None
-        if self.progress is None:  # first engagement: the start region only
-            lo, hi = 0.0, min(path.length, PROGRESS_AHEAD)
+        if self.progress is None:  # first engagement: where it joins (the lead-in starts at 0)
+            lo = self._entry
+            hi = min(path.length, lo + PROGRESS_AHEAD)
         else:  # never ahead of what the point could have covered: a far point cannot skip
             moved = float(np.linalg.norm(z[:2] - self._last_point))
             lo = max(0.0, self.progress - PROGRESS_BACK)

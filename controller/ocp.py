@@ -28,8 +28,7 @@ GAMMA, BETA, PHI = 3, 4, 5  # indices of the bounded angles in both controller m
 PROGRESS, PROGRESS_RATE = NX, NU  # indices of s (state) and v_s (input), path formulation
 PATH_VF_WEIGHT = 1.0  # v_f^2 weight of the path formulation (the paper's 25 holds the vehicle back)
 STANDSTILL_SPEED = 0.2  # m/s; below about this speed steering costs extra (path formulation)
-OVERSPEED_WEIGHT = 20000.0  # (controlled point's speed - cap)^2 above the cap (path formulation)
-OVERSPEED_MARGIN = 0.03  # m/s; the penalty starts this far below the cap (cap + 0.05 is honoured)
+POINT_SPEED_WEIGHT = 500.0  # (controlled point's speed - progress rate)^2 (path formulation)
 
 
 def dims(config: NmpcConfig) -> tuple[int, int, int]:
@@ -112,14 +111,13 @@ def _path_errors(x: ca.SX, r: ca.SX) -> ca.SX:
     return ca.vertcat(contour, lag, x[2] - (yaw + kappa * ds))
 
 
-def _overspeed(config: NmpcConfig, x: ca.SX, u: ca.SX, cap: ca.SX) -> ca.SX:
-    """How far the controlled point's own speed exceeds the cap (0 below it).
+def _point_speed(config: NmpcConfig, x: ca.SX, u: ca.SX) -> ca.SX:
+    """The controlled point's own speed (m/s).
 
     v_s <= cap bounds the progress rate only; while the tractor unwinds at a turn's end the
-    trailer runs ahead of its progress, faster than the cap, unless its speed is costed too."""
+    trailer runs ahead of its progress, faster than the cap, unless its speed is tied to v_s."""
     xdot = controller_dynamics(config.vehicle, config.model)(x[:NX], u[:NU])
-    speed = ca.sqrt(xdot[0] ** 2 + xdot[1] ** 2 + 1e-6)
-    return ca.fmax(speed - (cap - OVERSPEED_MARGIN), 0.0)
+    return ca.sqrt(xdot[0] ** 2 + xdot[1] ** 2 + 1e-6)
 
 
 def _path_state_cost(config: NmpcConfig, weights: np.ndarray, x: ca.SX, r: ca.SX) -> ca.SX:
@@ -143,7 +141,7 @@ def stage_cost(config: NmpcConfig) -> ca.Function:
         calm = STANDSTILL_SPEED**2 / (STANDSTILL_SPEED**2 + u[0] ** 2)
         cost = (
             _path_state_cost(config, a.Q, x, xr)
-            + OVERSPEED_WEIGHT * _overspeed(config, x, u, xr[5]) ** 2
+            + POINT_SPEED_WEIGHT * (_point_speed(config, x, u) - u[PROGRESS_RATE]) ** 2
             + config.speed_weight * (u[PROGRESS_RATE] - xr[5]) ** 2
             + PATH_VF_WEIGHT * (u[0] - xr[5]) ** 2  # light: the lag cost sets v_f in turns
             + ca.dot(a.R[1:] * omega, omega)

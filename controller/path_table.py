@@ -87,6 +87,26 @@ class PathTable:
         s = self.s[lo + j] + t[j] * (self.s[lo + j + 1] - self.s[lo + j])
         return float(np.clip(s, s_lo, s_hi)), float(dist[j])
 
+    def first_entry(
+        self, point: np.ndarray, heading: float, radius: float, max_heading: float
+    ) -> float | None:
+        """Smallest progress s whose path point lies within `radius` of `point` with the path's
+        yaw within `max_heading` (rad) of `heading`, or None: where a vehicle standing on the
+        path (a re-engagement mid-field) joins it."""
+        a, d = self.xy[:-1], np.diff(self.xy, axis=0)
+        seg_len2 = np.maximum(np.sum(d * d, axis=1), MIN_STEP)
+        t = np.clip(np.sum((point - a) * d, axis=1) / seg_len2, 0.0, 1.0)
+        dist = np.linalg.norm(point - (a + t[:, None] * d), axis=1)
+        s = self.s[:-1] + t * np.diff(self.s)
+        yaw = self.yaw[:-1] + t * np.diff(self.yaw)
+        error = np.abs(np.remainder(heading - yaw + math.pi, 2 * math.pi) - math.pi)
+        hits = (dist <= radius) & (error <= max_heading)
+        if not hits.any():
+            return None
+        first = int(np.argmax(hits))  # the earliest stretch of hits, at its nearest point
+        end = first + int(np.argmin(hits[first:])) if not hits[first:].all() else len(hits)
+        return float(s[first + int(np.argmin(dist[first:end]))])
+
     def heading_error(self, s: float, heading: float) -> float:
         """Heading minus the path's yaw at s, wrapped to (-pi, pi]."""
         yaw = float(np.interp(s, self.s, self.yaw))

@@ -91,7 +91,7 @@ class ControllerSection(Section):
     model: Literal["trailer", "tractor"] = "trailer"
     solver: Literal["fast", "baseline"] = "fast"
     horizon: StrictInt = Field(60, ge=1, le=500)
-    reference: Literal["time", "path"] = "time"
+    reference: Literal["time", "path"] = "path"  # paper-field states "time" (the paper's)
     v_max: Num = Field(2.0, gt=0.0)
 
 

@@ -50,6 +50,7 @@ def _scenario(args: argparse.Namespace) -> tuple[str, NmpcConfig, np.ndarray]:
             model=args.controller or "trailer",
             solver=args.solver or "fast",
             N=args.horizon if args.horizon is not None else 60,
+            reference="time",  # what scenario/builtin/paper-field.toml states: the paper's
         )
         return args.scenario, config, scenario_reference(args.scenario, config.Ts).states()
     scenario = load_scenario_arg(args)

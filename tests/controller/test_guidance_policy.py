@@ -178,7 +178,7 @@ class Scripted:
         self.inner.reset()
 
 
-SHORT = NmpcConfig(N=6, max_failures=5)  # the largest K a 6-step plan allows
+SHORT = NmpcConfig(N=6, max_failures=5, reference="time")  # the largest K a 6-step plan allows
 
 
 @pytest.fixture(scope="module")

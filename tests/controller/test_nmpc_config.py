@@ -14,6 +14,7 @@ from controller.obstacles import Ellipse
 def test_paper_defaults() -> None:
     c = NmpcConfig()
     assert (c.Ts, c.N, c.model, c.solver) == (0.1, 60, "trailer", "baseline")
+    assert c.reference == "path"  # the paper's "time" is stated by the built-in paper-field
     assert c.Q == c.P == (150.0, 300.0, 1.0, 100.0, 1.0, 100.0) and c.R == (25.0, 1.0, 1.0)
     assert math.isclose(math.degrees(c.gamma_max), 60) and math.isclose(c.v_max, 2.0)
 

@@ -22,7 +22,7 @@ PATH_CFG = NmpcConfig(solver="fast", reference="path")
 
 
 def test_the_default_is_the_path_formulation_and_bad_options_are_refused() -> None:
-    assert NmpcConfig().reference == "time" and not NmpcConfig().allow_reverse  # path: opt-in
+    assert NmpcConfig().reference == "path" and not NmpcConfig().allow_reverse  # time: opt-in
     for bad, message in (
         ({"reference": "clock"}, "reference must be one of"),
         ({"allow_reverse": 1}, "allow_reverse must be a bool"),
@@ -117,3 +117,24 @@ def test_dubins_ends_on_the_goal_pose_with_bounded_curvature(start: tuple, yaw: 
     assert abs(math.remainder(sampled.yaw[-1], 2 * math.pi)) < 1e-6
     assert all(getattr(seg, "radius", 5.0) == 5.0 for seg in segments)
     assert sum(seg.length for seg in segments) >= math.hypot(*start) - 1e-9
+
+
+def test_an_engagement_standing_on_the_path_joins_it_there_not_at_its_start() -> None:
+    # on row 2 (runs along -x at y = 10), facing along it: a re-engagement mid-field
+    g = Guidance(PATH_CFG, REF)
+    cmd = g.step(np.array([20.0, 10.1, math.pi, 0.0, 0.0, 0.0]), 0)
+    row2_mid = float(TABLE.project(np.array([20.0, 10.0]), 0.0, TABLE.length)[0])
+    assert cmd.mode == MODE_NMPC and g.approach_m == 0.0
+    assert cmd.progress == pytest.approx(row2_mid, abs=0.05)
+    # facing against the row there: not an entry, a lead-in from the path start's side
+    g = Guidance(PATH_CFG, REF)
+    cmd = g.step(np.array([20.0, 10.1, 0.0, 0.0, 0.0, 0.0]), 0)
+    assert cmd.mode == MODE_NMPC and g.approach_m > 10.0 and cmd.progress < 0.0
+
+
+def test_first_entry_is_the_earliest_matching_path_point() -> None:
+    assert TABLE.first_entry(REF.xy[0], 0.0, 0.3, 0.1) == pytest.approx(0.0)
+    assert TABLE.first_entry(np.array([20.0, 5.0]), 0.0, 0.3, 0.1) is None  # between rows
+    # row 3 (y = 20, along +x) at x = 20: after row 1, two turns and row 2
+    s = TABLE.first_entry(np.array([20.0, 20.2]), 0.0, 0.3, 0.1)
+    assert s == pytest.approx(40 + math.pi * 5 + 40 + math.pi * 5 + 20, abs=0.3)

@@ -30,7 +30,7 @@ def _perfect_sensors() -> SensorsConfig:
 
 
 def _run(delay_steps: int, compensate: bool) -> np.ndarray:
-    nmpc = NmpcConfig(solver="fast", N=30)
+    nmpc = NmpcConfig(solver="fast", N=30, reference="time")
     reference = scenario_reference("paper-field", nmpc.Ts)
     delay = delay_steps * nmpc.Ts
     realism = Realism(

@@ -150,7 +150,7 @@ def test_bad_estimator_options_are_refused(change: dict) -> None:
 
 def test_too_long_without_a_position_ends_in_the_controlled_stop() -> None:
     reference = scenario_reference("paper-field", TS)
-    nmpc = NmpcConfig(solver="fast", N=20)
+    nmpc = NmpcConfig(solver="fast", N=20, reference="time")
     sensed = SensedGuidance(
         Guidance(nmpc, reference), SensingConfig(EstimatorConfig(position_timeout_s=0.5))
     )

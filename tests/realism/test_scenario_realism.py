@@ -14,7 +14,7 @@ from controller.config import NmpcConfig
 from scenario import Scenario, ScenarioError, load_scenario
 from sil.realism import Realism, realism_for, realistic
 
-NMPC = NmpcConfig()
+NMPC = NmpcConfig(reference="time")
 
 
 def _file(tmp_path: Path, plant: str, sensors: str) -> Path:

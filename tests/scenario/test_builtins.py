@@ -80,5 +80,5 @@ def test_the_controllers_own_paper_field_matches_the_builtin() -> None:
     from controller.config import NmpcConfig
 
     assert load_scenario("paper-field").nmpc_config() == NmpcConfig(
-        model="trailer", solver="fast", N=60
+        model="trailer", solver="fast", N=60, reference="time"
     )

@@ -22,7 +22,7 @@ BANDS = {
 
 def _closed_loop(name: str, steps: int | None = None) -> tuple[dict, np.ndarray]:
     scenario = load_scenario(name)
-    config = scenario.nmpc_config()
+    config = scenario.nmpc_config(reference="time")  # the bands are time-indexed (world e_y, e_x)
     reference = scenario.reference(config.Ts)
     x0 = start_state(config, reference, scenario.start_offset)
     names = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")

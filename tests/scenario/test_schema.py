@@ -78,7 +78,7 @@ def test_defaults_are_written_out(tmp_path: Path) -> None:
         "model": "trailer",
         "solver": "fast",
         "horizon": 60,
-        "reference": "time",
+        "reference": "path",  # a user scenario gets the path formulation
         "v_max": 2.0,
     }
     assert resolved["plant"] == {"parameters": {}, "latency_s": 0.0}

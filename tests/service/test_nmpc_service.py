@@ -30,7 +30,7 @@ AT_START = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 @pytest.fixture
 def service(sessions: tuple[zenoh.Session, zenoh.Session]) -> Iterator[NmpcService]:
-    with NmpcService(sessions[0], NmpcConfig(N=20), keys=KEYS) as svc:
+    with NmpcService(sessions[0], NmpcConfig(N=20, reference="time"), keys=KEYS) as svc:
         yield svc
 
 
@@ -116,7 +116,7 @@ def test_config_read_update_and_refusal(sessions, service) -> None:
 
 def test_liveliness_token_goes_with_the_service(sessions) -> None:
     server, client = sessions
-    service = NmpcService(server, NmpcConfig(N=10), keys=KEYS).start()
+    service = NmpcService(server, NmpcConfig(N=10, reference="time"), keys=KEYS).start()
     _wait_alive(client, True)
     service.close()
     _wait_alive(client, False)

@@ -34,7 +34,7 @@ VAST = b"9" * 5000
 
 @pytest.fixture
 def service(sessions: tuple[zenoh.Session, zenoh.Session]) -> Iterator[NmpcService]:
-    with NmpcService(sessions[0], NmpcConfig(N=20), keys=KEYS) as svc:
+    with NmpcService(sessions[0], NmpcConfig(N=20, reference="time"), keys=KEYS) as svc:
         yield svc
 
 
