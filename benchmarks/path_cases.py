@@ -97,7 +97,7 @@ def main() -> None:
     parser.add_argument("cases", nargs="*", help=f"default: all of {', '.join(CASES)}")
     parser.add_argument("--reference", choices=("path", "time"), default="path")
     parser.add_argument("--steps", type=int, default=None)
-    args = parser.parse_args()
+    args = parser.parse_intermixed_args()
     unknown = set(args.cases) - set(CASES)
     if unknown:
         parser.error(f"unknown case(s) {sorted(unknown)}; known: {', '.join(CASES)}")

@@ -173,8 +173,10 @@ class ReferencePath:
         Point i searches [s_{i-1} - back, s_{i-1} + 1.5 x (distance driven since i-1) + ahead]
         (1.5: a point inside a curve projects faster than it moves), so a point lagging any
         distance behind the clock is measured where it is, a point farther than FOLLOW_NEAR
-        off the path does not advance progress (it cannot ratchet along it), a turn is never cut to the next row, and nothing raises. The first
-        point searches from the path start.
+        off the path does not advance progress (it cannot ratchet along it), a turn is never cut
+        to the next row, and nothing raises. The first point searches from the path start, or,
+        standing within FOLLOW_NEAR of the path elsewhere (engaged mid-field), from the earliest
+        path point that near.
         Returns `s`, signed `cross` track (left > 0) and `label` like `nearest`.
         """
         points = np.atleast_2d(np.asarray(points, dtype=float))
@@ -185,8 +187,8 @@ class ReferencePath:
         )
         out_s, out_cross = np.zeros(len(points)), np.zeros(len(points))
         out_label = np.empty(len(points), dtype=object)
-        s_prev = 0.0
         p_prev = points[0] if len(points) else np.zeros(2)
+        s_prev = _first_near(s_dense, xy_dense, p_prev) if len(points) else 0.0
         for i, p in enumerate(points):
             driven = float(np.linalg.norm(p - p_prev))
             lo, hi = max(0.0, s_prev - back), s_prev + 1.5 * driven + ahead
@@ -302,3 +304,14 @@ def scenario_reference(name: str, Ts: float) -> ReferencePath:
     if name in SCENARIOS:
         return paper_field(Ts=Ts)
     raise ValueError(f"unknown scenario {name!r}; known: {SCENARIOS}")
+
+
+def _first_near(s: np.ndarray, xy: np.ndarray, point: np.ndarray) -> float:
+    """Progress of the nearest path point in the earliest stretch within FOLLOW_NEAR (0 if none)."""
+    distance = np.linalg.norm(xy - point, axis=1)
+    near = distance <= FOLLOW_NEAR
+    if not near.any():
+        return 0.0
+    first = int(np.argmax(near))
+    end = len(near) if near[first:].all() else first + int(np.argmin(near[first:]))
+    return float(s[first + int(np.argmin(distance[first:end]))])

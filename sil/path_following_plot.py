@@ -20,7 +20,8 @@ import numpy as np
 
 def _panel(ax: plt.Axes, run: Path, label: str) -> None:
     d = np.load(run / "trajectory.npz")
-    path = json.loads((run / "metrics.json").read_text())["tracking"]["path"]
+    metrics = json.loads((run / "metrics.json").read_text())
+    path = metrics["tracking"]["path"]
     ax.plot(d["path_xy"][:, 0], d["path_xy"][:, 1], "k--", lw=1, label="path")
     ax.plot(d["state"][:, 0], d["state"][:, 1], lw=1.4, label="trailer axle")
     stopped = d["mode"] == "stop"
@@ -33,7 +34,8 @@ def _panel(ax: plt.Axes, run: Path, label: str) -> None:
     ax.plot(*d["state"][0, :2], "go", ms=6, label="start")
     ax.set_aspect("equal")
     ax.set_title(
-        f"{label}: missed {path['missed_m']:.1f} m, completed {100 * path['completed']:.0f} %",
+        f"{label}, {float(d['time'][-1]):.0f} s: missed {path['missed_m']:.1f} m, "
+        f"completed {100 * path['completed']:.0f} %",
         fontsize=10,
     )
     ax.set_xlabel("x [m]")
