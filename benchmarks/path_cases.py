@@ -19,6 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from scenario import load_scenario
+from sil.metrics import compute_metrics
+
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "sil.cli", "closed-loop", "--solver", "fast"]
 
@@ -74,8 +77,25 @@ def run_case(name: str, args: list[str], out: Path, reference: str, steps: int |
     return row(name, case_dir, wall)
 
 
-def row(name: str, case_dir: Path, wall: float) -> str:
-    m = json.loads((case_dir / "metrics.json").read_text())
+def rescored(case_dir: Path) -> dict:
+    """metrics.json recomputed from trajectory.npz with the current metrics code."""
+    a = np.load(case_dir / "trajectory.npz", allow_pickle=False)
+    scenario = json.loads((case_dir / "run.json").read_text()).get("scenario", "paper-field")
+    reference = load_scenario(scenario).reference(float(a["time"][1] - a["time"][0]))
+    failures = int(np.sum(a["mode"] != "nmpc"))
+    return compute_metrics(
+        reference,
+        a["time"],
+        a["state"][:, :2],
+        a["solve_ms"],
+        failures,
+        len(a["time"]),
+        lead_in=a["progress"] < 0.0,
+    )
+
+
+def row(name: str, case_dir: Path, wall: float, rescore: bool = False) -> str:
+    m = rescored(case_dir) if rescore else json.loads((case_dir / "metrics.json").read_text())
     p = m["tracking"]["path"]
     a = np.load(case_dir / "trajectory.npz", allow_pickle=False)
     beta = float(np.degrees(np.max(np.abs(a["state"][:, 4]))))
@@ -97,6 +117,9 @@ def main() -> None:
     parser.add_argument("cases", nargs="*", help=f"default: all of {', '.join(CASES)}")
     parser.add_argument("--reference", choices=("path", "time"), default="path")
     parser.add_argument("--steps", type=int, default=None)
+    parser.add_argument(
+        "--rescore", action="store_true", help="no runs: table rows from OUT's runs, re-scored"
+    )
     args = parser.parse_intermixed_args()
     unknown = set(args.cases) - set(CASES)
     if unknown:
@@ -112,6 +135,11 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.cases:
+        case_dir = args.out / args.reference / name
+        if args.rescore:
+            if (case_dir / "trajectory.npz").is_file():
+                print(row(name, case_dir, float("nan"), rescore=True), flush=True)
+            continue
         print(run_case(name, CASES[name], args.out, args.reference, args.steps), flush=True)
 
 

@@ -27,6 +27,7 @@ from sil.operator_events import OperatorStop, StartOffset, held_command, total_h
 STOP_TAIL_S = 3.0  # run on after the reference ends so the final stop is part of the log
 APPROACH_BUDGET_S = 120.0  # path formulation: extra time for lead-ins and recoveries
 STANDING_S = 1.0  # path formulation: the run ends after standing this long at the end or stopped
+STANDING_V = 1e-3  # m/s; slower counts as standing (the solver's "zero" is ~1e-6, not exactly 0)
 
 
 class Plant(Protocol):
@@ -151,7 +152,7 @@ def run_closed_loop(
 
 def _at_rest_and_done(guidance: Guidance, applied: np.ndarray) -> bool:
     """Path formulation: standing still at the path end, or after a controlled stop."""
-    if guidance.path is None or abs(float(applied[0])) > 1e-9:
+    if guidance.path is None or abs(float(applied[0])) > STANDING_V:
         return False
     done = guidance.progress is not None and guidance.progress >= guidance.path.length - 0.05
     return done or guidance.stopping
@@ -167,6 +168,7 @@ def metrics_for(log: ClosedLoopLog, reference: ReferencePath) -> dict:
         arrays["solve_ms"],
         failures,
         steps=len(arrays["time"]),
+        lead_in=arrays["progress"] < 0.0,  # the path formulation's approach (NaN: none)
     )
 
 

@@ -83,11 +83,15 @@ def errors(reference: ReferencePath, time: np.ndarray, trailer_xy: np.ndarray) -
     }
 
 
-def joined_index(cross: np.ndarray) -> int:
-    """First sample within COVER_RADIUS of its own progress point (len if never): before it,
-    an approach from an off-path start."""
-    hits = np.flatnonzero(np.abs(cross) <= COVER_RADIUS)
-    return int(hits[0]) if hits.size else len(cross)
+def joined_index(cross: np.ndarray, lead_in: np.ndarray | None = None) -> int:
+    """First sample within COVER_RADIUS of its own progress point (len if never) and past the
+    lead-in (`lead_in`: True while the controller drives its approach): before it, an approach
+    from an off-path start - which may begin on the path start, facing away."""
+    after = 0
+    if lead_in is not None and np.any(lead_in):
+        after = int(np.flatnonzero(lead_in)[-1]) + 1
+    hits = np.flatnonzero(np.abs(cross[after:]) <= COVER_RADIUS)
+    return after + int(hits[0]) if hits.size else len(cross)
 
 
 def coverage(reference: ReferencePath, trailer_xy: np.ndarray) -> tuple[float, float]:
@@ -125,6 +129,7 @@ def tracking_metrics(
     trailer_xy: np.ndarray,
     settle_s: float = 3.0,
     stop_s: float = 3.0,
+    lead_in: np.ndarray | None = None,
 ) -> dict:
     e = errors(reference, time, trailer_xy)
     xy = np.asarray(trailer_xy, dtype=float)
@@ -132,7 +137,7 @@ def tracking_metrics(
     straight, turn = e["label"] == STRAIGHT, e["label"] == TURN
     mid = mid_row_mask(reference, settle_s)[e["k"]]
     settled = (e["time"] >= settle_s - 1e-9) & (e["time"] <= reference.duration - stop_s + 1e-9)
-    joined = joined_index(e["cross_all"])
+    joined = joined_index(e["cross_all"], lead_in)
     on_path = np.arange(len(e["cross_all"])) >= joined  # cross-track once the path is reached
     mid_by_position = mid_row_mask(reference, settle_s)[e["sample_at_all"]] & on_path
     straight_near = (e["near_label_all"] == STRAIGHT) & on_path
@@ -181,10 +186,12 @@ def compute_metrics(
     steps: int,
     settle_s: float = 3.0,
     stop_s: float = 3.0,
+    lead_in: np.ndarray | None = None,
 ) -> dict:
-    """The metrics.json document: tracking (m), timing (ms), failures and steps."""
+    """The metrics.json document: tracking (m), timing (ms), failures and steps. `lead_in`
+    (per sample, optional): the controller is driving its approach to the path start."""
     return {
-        "tracking": tracking_metrics(reference, time, trailer_xy, settle_s, stop_s),
+        "tracking": tracking_metrics(reference, time, trailer_xy, settle_s, stop_s, lead_in),
         "timing": timing_metrics(solve_ms, failures),
         "steps": int(steps),
     }

@@ -145,3 +145,16 @@ def test_cli_runs_the_time_formulation_on_request(tmp_path: Path) -> None:
     assert info["reference"] == "time" and info["stops"] == [{"at_s": 0.5, "stop_for_s": 0.5}]
     metrics = json.loads((out / "metrics.json").read_text())
     assert 0.0 <= metrics["tracking"]["path"]["completed"] < 0.1
+
+
+def test_a_lead_in_that_starts_on_the_path_start_is_not_cross_track() -> None:
+    # facing away at the path start: 5 m out and back on the lead-in, then row 1 exactly
+    out = np.column_stack([np.zeros(50), np.linspace(0.0, 5.0, 50)])
+    row = np.column_stack([np.linspace(0.0, 40.0, 300), np.zeros(300)])
+    xy = np.vstack([out, out[::-1], row])
+    time = np.arange(len(xy)) * REF.Ts
+    lead_in = np.arange(len(xy)) < 100
+    with_lead_in = tracking_metrics(REF, time, xy, lead_in=lead_in)["path"]
+    assert with_lead_in["cross_track_straight_max"] < 1e-9
+    assert with_lead_in["joined_s"] == pytest.approx(10.0)
+    assert tracking_metrics(REF, time, xy)["path"]["cross_track_straight_max"] > 4.9
