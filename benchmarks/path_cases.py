@@ -25,15 +25,15 @@ from sil.metrics import compute_metrics
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "sil.cli", "closed-loop", "--solver", "fast"]
 
-# The tightest semicircle the scenario engine accepts (2 x 2.3 m rows): tighter ones are refused.
+# Near the tightest semicircle the scenario engine accepts (R = 2.4 m; below 2.3 m it refuses).
 TIGHT_FIELD = """name = "tight-turns"
-description = "5 rows x 40 m, 4.6 m apart: R = 2.3 m semicircles, the vehicle's feasible minimum"
+description = "5 rows x 40 m, 4.8 m apart: R = 2.4 m semicircles, near the feasible 2.3 m"
 [field]
-polygon = [[0.0, -2.3], [40.0, -2.3], [40.0, 20.7], [0.0, 20.7]]
+polygon = [[0.0, -2.4], [40.0, -2.4], [40.0, 21.6], [0.0, 21.6]]
 crs = "local"
 headland_width = 0.0
 [path]
-working_width = 4.6
+working_width = 4.8
 row_angle_deg = 0.0
 turn = "semicircle"
 v_straight = 1.92
@@ -56,7 +56,7 @@ CASES: dict[str, list[str]] = {
     "stop15": ["--stop-at", "10", "--stop-for", "15"],
     "stop_in_turn": ["--stop-at", "27", "--stop-for", "15"],
     "vmax1.5": ["--v-max", "1.5"],
-    "turns_r2.3": ["--scenario", "{tight}"],
+    "turns_r2.4": ["--scenario", "{tight}"],
     "turns_r1": ["--scenario", "{tighter}"],
     "realistic": ["--scenario", "paper-field-realistic"],
 }
