@@ -53,6 +53,9 @@ APPROACH_MAX_M = 60.0  # farther from the path start: refuse (controlled stop na
 APPROACH_SPEED = 1.0  # m/s along the lead-in
 APPROACH_RADIUS = 5.0  # m; lead-in arcs: the paper field's turns (2.2x the vehicle's minimum)
 APPROACH_ALIGN_M = 4.0  # the lead-in ends with this much straight line into the path start
+STALL_V = 0.05  # m/s; commanding less than this before the path end, with no progress, is a stall
+STALL_S = 10.0  # s of stall before a controlled stop (an operator hold commands more: not a stall)
+STALL_PROGRESS_M = 0.5  # m; less progress than this over STALL_S is a stall (creeping 5 cm/s)
 
 
 def register_solver(name: str, factory: Callable[[NmpcConfig], NmpcSolver]) -> None:
@@ -132,6 +135,7 @@ class Guidance:
         self._s_plan: np.ndarray | None = None  # progress of the last accepted plan's nodes
         self._vs_last = 0.0  # progress rate of the last command
         self._last_point = np.zeros(2)  # controlled point at the last progress measurement
+        self._stall_from, self._stall_steps = 0.0, 0  # progress where a stall began, its length
 
     def step(self, x_plant: np.ndarray, t: int, u_applied: np.ndarray | None = None) -> Command:
         """Command for step t from the plant's trailer-aware state [x_t, y_t, theta_r, gamma, beta, phi].
@@ -284,7 +288,34 @@ class Guidance:
 
     def _accept(self, t: int, result: SolveResult) -> Command:
         self._plan, self._plan_age, self.failures = result, 0, 0
+        stall = self._stalled(float(result.u[0]))
+        if stall:
+            self._latch_stop(stall)
+            return self._stop(t, f"stopping: {stall}", result.solve_ms, result.iterations)
         return self._issue(t, result.u, MODE_NMPC, True, result)
+
+    def _stalled(self, v_f: float) -> str:
+        """Why the path formulation is stuck (a plan that keeps standing short of the path end,
+        e.g. in a turn tighter than the vehicle can drive), or ''. Never sit still in "nmpc"."""
+        if self.path is None or self.progress is None:
+            return ""
+        ahead = self.progress < self.path.length - 0.5  # closer: arriving, not stalled
+        if not ahead or v_f >= STALL_V:
+            self._stall_from, self._stall_steps = self.progress, 0
+            return ""
+        self._stall_steps += 1
+        if self._stall_steps * self.config.Ts < STALL_S:
+            return ""
+        if (
+            self.progress - self._stall_from >= STALL_PROGRESS_M
+        ):  # slow, but moving on: a new window
+            self._stall_from, self._stall_steps = self.progress, 0
+            return ""
+        return (
+            f"stalled at s = {self.progress - self.approach_m:.1f} m: under "
+            f"{STALL_PROGRESS_M:g} m of progress in {STALL_S:g} s, short of the path end "
+            "(a turn tighter than the vehicle can follow?)"
+        )
 
     def _fail(self, t: int, result: SolveResult) -> Command:
         self.failures += 1
