@@ -111,13 +111,14 @@ def _path_errors(x: ca.SX, r: ca.SX) -> ca.SX:
     return ca.vertcat(contour, lag, x[2] - (yaw + kappa * ds))
 
 
-def _point_speed(config: NmpcConfig, x: ca.SX, u: ca.SX) -> ca.SX:
-    """The controlled point's own speed (m/s).
+def _point_speed(config: NmpcConfig, x: ca.SX, u: ca.SX, path_yaw: ca.SX) -> ca.SX:
+    """The controlled point's own speed along the path's direction (m/s): linear in its
+    velocity, so also informative at rest (a norm's gradient vanishes at standstill).
 
     v_s <= cap bounds the progress rate only; while the tractor unwinds at a turn's end the
     trailer runs ahead of its progress, faster than the cap, unless its speed is tied to v_s."""
     xdot = controller_dynamics(config.vehicle, config.model)(x[:NX], u[:NU])
-    return ca.sqrt(xdot[0] ** 2 + xdot[1] ** 2 + 1e-6)
+    return ca.cos(path_yaw) * xdot[0] + ca.sin(path_yaw) * xdot[1]
 
 
 def _path_state_cost(config: NmpcConfig, weights: np.ndarray, x: ca.SX, r: ca.SX) -> ca.SX:
@@ -141,7 +142,7 @@ def stage_cost(config: NmpcConfig) -> ca.Function:
         calm = STANDSTILL_SPEED**2 / (STANDSTILL_SPEED**2 + u[0] ** 2)
         cost = (
             _path_state_cost(config, a.Q, x, xr)
-            + POINT_SPEED_WEIGHT * (_point_speed(config, x, u) - u[PROGRESS_RATE]) ** 2
+            + POINT_SPEED_WEIGHT * (_point_speed(config, x, u, xr[2]) - u[PROGRESS_RATE]) ** 2
             + config.speed_weight * (u[PROGRESS_RATE] - xr[5]) ** 2
             + PATH_VF_WEIGHT * (u[0] - xr[5]) ** 2  # light: the lag cost sets v_f in turns
             + ca.dot(a.R[1:] * omega, omega)
