@@ -53,6 +53,9 @@ APPROACH_MAX_M = 60.0  # farther from the path start: refuse (controlled stop na
 APPROACH_SPEED = 1.0  # m/s along the lead-in
 APPROACH_RADIUS = 5.0  # m; lead-in arcs: the paper field's turns (2.2x the vehicle's minimum)
 APPROACH_ALIGN_M = 4.0  # the lead-in ends with this much straight line into the path start
+STALL_V = 0.05  # m/s; commanding less than this before the path end, with no progress, is a stall
+STALL_S = 10.0  # s of stall before a controlled stop (an operator hold commands more: not a stall)
+STALL_PROGRESS_M = 0.5  # m; less progress than this over STALL_S is a stall (creeping 5 cm/s)
 
 
 def register_solver(name: str, factory: Callable[[NmpcConfig], NmpcSolver]) -> None:
@@ -128,9 +131,11 @@ class Guidance:
         self.stop_reason = ""
         self.progress: float | None = None  # path formulation: s of the controlled point
         self.path, self.approach_m = self._field_path, 0.0  # the lead-in is planned per start
+        self._entry = 0.0  # progress where the first engagement joins the path
         self._s_plan: np.ndarray | None = None  # progress of the last accepted plan's nodes
         self._vs_last = 0.0  # progress rate of the last command
         self._last_point = np.zeros(2)  # controlled point at the last progress measurement
+        self._stall_from, self._stall_steps = 0.0, 0  # progress where a stall began, its length
 
     def step(
         self,
@@ -204,10 +209,12 @@ class Guidance:
         # the controlled point's heading: the trailer's, or the front wheels'
         trailer = self.config.model == "trailer"
         heading = z[2] - z[BETA] if trailer else z[2] + z[3] + z[5]
+        entry = path.first_entry(z[:2], heading, ON_PATH_M, math.radians(ON_PATH_DEG))
+        if entry is not None:  # standing on the path (the start, or a re-engagement): join there
+            self._entry = entry
+            return ""
         distance = float(np.linalg.norm(z[:2] - path.xy[0]))
         error = path.heading_error(0.0, heading)
-        if distance <= ON_PATH_M and abs(math.degrees(error)) <= ON_PATH_DEG:
-            return ""
         if distance > APPROACH_MAX_M:
             return (
                 f"start {distance:.1f} m from the path start, heading {math.degrees(error):.0f} "
@@ -224,6 +231,7 @@ class Guidance:
         segments: list = [Line(z[:2].copy(), ahead, speed)]
         segments += dubins(ahead, heading, aligned, yaw0, radius, speed)
         segments.append(Line(aligned, path.xy[0].copy(), speed))
+        self._entry = 0.0
         lead = sample_path(segments, cfg.Ts).states()
         self.path = PathTable.from_states(np.vstack([lead[:-1], self.reference]), cfg.Ts)
         self.approach_m = self.path.length - path.length  # the field part is the same chords
@@ -240,8 +248,9 @@ class Guidance:
                 return _failed(f"refused: {refusal}", N)
         path = self.path
         assert path is not None
-        if self.progress is None:  # first engagement: the start region only
-            lo, hi = 0.0, min(path.length, PROGRESS_AHEAD)
+        if self.progress is None:  # first engagement: where it joins (the lead-in starts at 0)
+            lo = self._entry
+            hi = min(path.length, lo + PROGRESS_AHEAD)
         else:  # never ahead of what the point could have covered: a far point cannot skip
             moved = float(np.linalg.norm(z[:2] - self._last_point))
             lo = max(0.0, self.progress - PROGRESS_BACK)
@@ -290,7 +299,34 @@ class Guidance:
 
     def _accept(self, t: int, result: SolveResult) -> Command:
         self._plan, self._plan_age, self.failures = result, 0, 0
+        stall = self._stalled(float(result.u[0]))
+        if stall:
+            self._latch_stop(stall)
+            return self._stop(t, f"stopping: {stall}", result.solve_ms, result.iterations)
         return self._issue(t, result.u, MODE_NMPC, True, result)
+
+    def _stalled(self, v_f: float) -> str:
+        """Why the path formulation is stuck (a plan that keeps standing short of the path end,
+        e.g. in a turn tighter than the vehicle can drive), or ''. Never sit still in "nmpc"."""
+        if self.path is None or self.progress is None:
+            return ""
+        ahead = self.progress < self.path.length - 0.5  # closer: arriving, not stalled
+        if not ahead or v_f >= STALL_V:
+            self._stall_from, self._stall_steps = self.progress, 0
+            return ""
+        self._stall_steps += 1
+        if self._stall_steps * self.config.Ts < STALL_S:
+            return ""
+        if (
+            self.progress - self._stall_from >= STALL_PROGRESS_M
+        ):  # slow, but moving on: a new window
+            self._stall_from, self._stall_steps = self.progress, 0
+            return ""
+        return (
+            f"stalled at s = {self.progress - self.approach_m:.1f} m: under "
+            f"{STALL_PROGRESS_M:g} m of progress in {STALL_S:g} s, short of the path end "
+            "(a turn tighter than the vehicle can follow?)"
+        )
 
     def _fail(self, t: int, result: SolveResult) -> Command:
         self.failures += 1

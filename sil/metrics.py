@@ -6,7 +6,9 @@ path point, found by following the trailer's own progress (ReferencePath.follow)
 measured, never clipped; `missed_m` is the path length the trailer never came within
 `COVER_RADIUS` of, `completed` the covered fraction (over every logged sample, also after the
 reference's time span). Cross-track counts from `joined_s`, the first time the trailer is within
-COVER_RADIUS of the path (before it: an approach from an off-path start). Samples are split by the reference label (straight / turn); "mid-row" straight samples
+COVER_RADIUS of the path (before it: an approach from an off-path start), as do the trailer's
+speeds on straights and in turns (`speed_*_max`, by the nearest path part, from the logged
+positions). Samples are split by the reference label (straight / turn); "mid-row" straight samples
 are at least `settle_s` from any turn and from the path ends; "settled" excludes the first
 `settle_s` and the final stop (the last `stop_s` of the reference and any time after it).
 """
@@ -38,6 +40,8 @@ METRIC_KEYS = {
             "missed_m",
             "completed",
             "joined_s",
+            "speed_straight_max",
+            "speed_turn_max",
         ),
     },
     "timing": ("solve_ms", "failures"),
@@ -79,11 +83,15 @@ def errors(reference: ReferencePath, time: np.ndarray, trailer_xy: np.ndarray) -
     }
 
 
-def joined_index(cross: np.ndarray) -> int:
-    """First sample within COVER_RADIUS of its own progress point (len if never): before it,
-    an approach from an off-path start."""
-    hits = np.flatnonzero(np.abs(cross) <= COVER_RADIUS)
-    return int(hits[0]) if hits.size else len(cross)
+def joined_index(cross: np.ndarray, lead_in: np.ndarray | None = None) -> int:
+    """First sample within COVER_RADIUS of its own progress point (len if never) and past the
+    lead-in (`lead_in`: True while the controller drives its approach): before it, an approach
+    from an off-path start - which may begin on the path start, facing away."""
+    after = 0
+    if lead_in is not None and np.any(lead_in):
+        after = int(np.flatnonzero(lead_in)[-1]) + 1
+    hits = np.flatnonzero(np.abs(cross[after:]) <= COVER_RADIUS)
+    return after + int(hits[0]) if hits.size else len(cross)
 
 
 def coverage(reference: ReferencePath, trailer_xy: np.ndarray) -> tuple[float, float]:
@@ -107,12 +115,21 @@ def mid_row_mask(reference: ReferencePath, settle_s: float) -> np.ndarray:
     return (reference.labels == STRAIGHT) & (distance >= settle_s - 1e-9)
 
 
+def _speeds(time: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """The trailer's speed over each logged interval (m/s), credited to the interval's start."""
+    dt = np.diff(np.asarray(time, dtype=float))
+    step = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    speed = np.divide(step, dt, out=np.zeros_like(step), where=dt > 0)
+    return np.append(speed, 0.0) if len(xy) else np.zeros(0)
+
+
 def tracking_metrics(
     reference: ReferencePath,
     time: np.ndarray,
     trailer_xy: np.ndarray,
     settle_s: float = 3.0,
     stop_s: float = 3.0,
+    lead_in: np.ndarray | None = None,
 ) -> dict:
     e = errors(reference, time, trailer_xy)
     xy = np.asarray(trailer_xy, dtype=float)
@@ -120,11 +137,12 @@ def tracking_metrics(
     straight, turn = e["label"] == STRAIGHT, e["label"] == TURN
     mid = mid_row_mask(reference, settle_s)[e["k"]]
     settled = (e["time"] >= settle_s - 1e-9) & (e["time"] <= reference.duration - stop_s + 1e-9)
-    joined = joined_index(e["cross_all"])
+    joined = joined_index(e["cross_all"], lead_in)
     on_path = np.arange(len(e["cross_all"])) >= joined  # cross-track once the path is reached
     mid_by_position = mid_row_mask(reference, settle_s)[e["sample_at_all"]] & on_path
     straight_near = (e["near_label_all"] == STRAIGHT) & on_path
     turn_near = (e["near_label_all"] == TURN) & on_path
+    speed = _speeds(time, xy)
     return {
         "world": {
             "ey_straight_mid_max": _max_abs(e["ey"][mid]),
@@ -141,6 +159,8 @@ def tracking_metrics(
             "missed_m": missed,
             "completed": completed,
             "joined_s": float(np.asarray(time, dtype=float)[joined]) if joined < len(xy) else None,
+            "speed_straight_max": _max_abs(speed[straight_near]),
+            "speed_turn_max": _max_abs(speed[turn_near]),
         },
     }
 
@@ -166,10 +186,12 @@ def compute_metrics(
     steps: int,
     settle_s: float = 3.0,
     stop_s: float = 3.0,
+    lead_in: np.ndarray | None = None,
 ) -> dict:
-    """The metrics.json document: tracking (m), timing (ms), failures and steps."""
+    """The metrics.json document: tracking (m), timing (ms), failures and steps. `lead_in`
+    (per sample, optional): the controller is driving its approach to the path start."""
     return {
-        "tracking": tracking_metrics(reference, time, trailer_xy, settle_s, stop_s),
+        "tracking": tracking_metrics(reference, time, trailer_xy, settle_s, stop_s, lead_in),
         "timing": timing_metrics(solve_ms, failures),
         "steps": int(steps),
     }
