@@ -21,6 +21,7 @@ from controller.config import NmpcConfig
 from controller.guidance import Command, Guidance
 from controller.model import STATE_NAMES, controller_to_plant, plant_to_controller
 from controller.reference import ReferencePath
+from sil.fmu_plant import FmuError
 from sil.metrics import compute_metrics
 from sil.operator_events import OperatorStop, StartOffset, held_command, total_hold_s
 
@@ -84,6 +85,7 @@ class ClosedLoopLog:
     iterations: list[int] = field(default_factory=list)
     applied: list[np.ndarray] = field(default_factory=list)  # what reached the plant
     progress: list[float] = field(default_factory=list)  # the guidance's s (NaN: time formulation)
+    exit: str = "completed"  # or why the loop ended early ("fmu_error: ...")
 
     def record(
         self,
@@ -142,8 +144,12 @@ def run_closed_loop(
         cmd = guidance.step(x, k, u_applied=applied)
         applied = held_command(stops, k * config.Ts, cmd.u)
         log.record(k * config.Ts, x, plant.outputs(), cmd, applied)
-        plant.set_inputs(*(float(v) for v in applied))
-        plant.do_step(config.Ts)
+        try:
+            plant.set_inputs(*(float(v) for v in applied))
+            plant.do_step(config.Ts)
+        except FmuError as exc:  # the plant refused (e.g. a jackknife): keep what was logged
+            log.exit = f"fmu_error: {' '.join(str(exc).split())}"
+            break
         standing = standing + 1 if _at_rest_and_done(guidance, applied) else 0
         if steps is None and standing * config.Ts >= STANDING_S:
             break

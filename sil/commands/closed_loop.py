@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"closed-loop: {exc}", file=sys.stderr)
         return 2
     wall_s = time.perf_counter() - started
-    metrics = metrics_for(log, reference)
+    metrics = metrics_for(log, reference) | {"exit": {"reason": log.exit}}
     info = {
         "scenario": scenario.label,
         "controller": config.model,
@@ -149,6 +149,7 @@ def run(args: argparse.Namespace) -> int:
         "Ts": config.Ts,
         "steps": metrics["steps"],
         "wall_s": round(wall_s, 2),
+        "exit": log.exit,
     }
     write_outputs(args.out, log, reference, metrics, info)
     scenario.write(args.out / "scenario.toml")
@@ -161,4 +162,7 @@ def run(args: argparse.Namespace) -> int:
             title=f"{scenario.name}: {config.model} model, {config.solver} solver",
         )
     print(json.dumps(metrics, indent=2))
+    if log.exit != "completed":
+        print(f"closed-loop: ended early at step {len(log.time)}: {log.exit}", file=sys.stderr)
+        return 1
     return 0

@@ -29,6 +29,8 @@ v_straight = 1.5
 offset_m = 1.0
 [plant]
 parameters = { beta_max = 0.02 }
+[controller]
+reference = "time"  # it swings the trailer out joining the path: the jackknife comes early
 """
 
 
@@ -116,3 +118,17 @@ def test_plant_exits_1_when_its_fmu_refuses_mid_run(tmp_path: Path, jackknife: P
     assert metrics["exit"]["reason"].startswith("fmu_error") and 0 < metrics["steps"] < STEPS
     assert len((out / "trajectory.csv").read_text().splitlines()) == metrics["steps"] + 1
     assert (out / "run.mcap").stat().st_size > 0
+
+
+def test_closed_loop_exits_1_when_the_fmu_refuses_mid_run_and_keeps_its_outputs(
+    tmp_path: Path, jackknife: Path
+) -> None:
+    out = tmp_path / "closed"
+    args = ["closed-loop", "--scenario", str(jackknife), "--steps", str(STEPS), "--solver", "fast"]
+    assert main([*args, "--out", str(out)]) == 1
+    metrics = json.loads((out / "metrics.json").read_text())
+    reason = metrics["exit"]["reason"]
+    assert reason.startswith("fmu_error") and "jackknife" in reason, reason
+    assert 0 < metrics["steps"] < STEPS
+    assert json.loads((out / "run.json").read_text())["exit"] == reason
+    assert len((out / "trajectory.csv").read_text().splitlines()) == metrics["steps"] + 1
