@@ -9,7 +9,7 @@ FMU     := $(FMU_DIR)/ArticulatedTractorTrailer.fmu
 FMU_SRC := $(shell find fmu -type f -not -name '*.md' 2>/dev/null)
 RUN_ARGS ?=
 
-.PHONY: setup fmu test check run bench clean socketcan-test mutation
+.PHONY: setup fmu test check slow run bench clean socketcan-test mutation
 
 setup: $(STAMP) $(FMU)
 
@@ -35,6 +35,10 @@ check:
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest
+
+# Every slow test: CI's set plus the whole-field band sweeps of the built-in scenarios.
+slow: setup
+	tools/netns-run $(PY) -m pytest -m slow
 
 run: setup
 	tools/netns-run $(VENV)/bin/tractor-sil run $(RUN_ARGS)

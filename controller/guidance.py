@@ -118,6 +118,7 @@ class Guidance:
         self._field_path = self.path
         self.solver = solver if solver is not None else make_solver(config)
         self._du_max = ocp_arrays(config).du_max[:NU]
+        self._drift_warned = False
         self.reset()
 
     def reset(self) -> None:
@@ -166,13 +167,17 @@ class Guidance:
         if self.stopping:
             return self._stop(int(t), f"stopping (latched): {self.stop_reason}", 0.0, 0)
         z = plant_to_controller(self.config.vehicle, self.config.model, x)
+        slide = None if drift is None else _valid_drift(drift)
         if self.path is None:
             window = reference_window(self.reference, int(t), self.config.N)
-            if drift is not None:
-                window = _slid(window, _valid_drift(drift), self.config.Ts)
+            if slide is not None:
+                window = _slid(window, slide, self.config.Ts)
             z[2] += 2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))  # path's branch
             result = self._solve(z, window, self.u_last.copy())
         else:
+            if slide is not None and np.any(slide != 0.0) and not self._drift_warned:
+                self._drift_warned = True  # said once: the path window is not shifted (yet)
+                log.warning("guidance: drift compensation applies to the time formulation only")
             result = self._solve_on_path(z)
         if result.ok:
             return self._accept(int(t), result)

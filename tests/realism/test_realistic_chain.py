@@ -74,6 +74,7 @@ def test_the_standalone_commands_refuse_realistic_scenarios(
 
 
 @pytest.mark.slow
+@pytest.mark.sweep
 @pytest.mark.xfail(
     strict=True,
     reason="issue 9 open: through the chain e_x settled 16.72 cm at the FIRST turn (d2 is "

@@ -35,6 +35,7 @@ def _closed_loop(name: str, steps: int | None = None) -> tuple[dict, np.ndarray]
 
 
 @pytest.mark.slow
+@pytest.mark.sweep
 @pytest.mark.parametrize("name", sorted(BANDS))
 def test_builtin_within_its_bands(name: str) -> None:
     metrics, _ = _closed_loop(name)
@@ -47,6 +48,7 @@ def test_builtin_within_its_bands(name: str) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.sweep
 def test_pole_field_goes_round_both_poles_and_back_onto_their_rows() -> None:
     """Each pole stands 0.6 m off its row: the trailer axle stays outside its keep-out circle and
     is back within 0.1 m of the row 5 m past it (measured 0.01 m), with no failed solve. (Checked

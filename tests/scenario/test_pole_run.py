@@ -21,6 +21,7 @@ def test_run_goes_round_a_pole_on_the_row_and_back(tmp_path: Path) -> None:
             "name": "pole-line",
             "path": {"points": [[0.0, 0.0], [30.0, 0.0]], "v_straight": 1.92},
             "obstacles": [{"x": x, "y": y, "radius": radius}],
+            "controller": {"reference": "time"},  # as pole-field
         },
     )
     out = tmp_path / "run"
