@@ -343,7 +343,10 @@ class GatewayCore:
         since = self.sequencer.engaged_since
         if since is None or frame.state == "engaged":
             return
-        if now - since >= self.config.reengage_holdoff_s - TIME_EPS:
+        # A report may be in flight as long as the ECU's frames may be late (its timeout): one
+        # sent before the ECU read our "engaged" must not read as a disengage.
+        holdoff = max(self.config.reengage_holdoff_s, self._ecu_timeout)
+        if now - since >= holdoff - TIME_EPS:
             if self.config.auto_reengage:
                 self.sequencer.restart()
                 self.counts.reengages += 1

@@ -149,7 +149,7 @@ def test_no_engage_sequence_starts_while_the_ecu_shows_an_unacknowledged_fault()
 
 def test_a_held_gateway_restarts_after_the_ecu_refused_a_sequence() -> None:
     ecu = EcuFrames()
-    core = session_core(CoreConfig(reengage_holdoff_s=0.25), ecu)
+    core = session_core(CoreConfig(reengage_holdoff_s=0.25, ecu_timeout_s=0.3), ecu)
     core.set_alive(0.0, True)
     core.on_command(0.0, cmd(0, 0.0), lockstep=True)
     ecu.report(core, 0.3, "off", "sequence_error")  # engaged by us, refused there: held
@@ -158,6 +158,8 @@ def test_a_held_gateway_restarts_after_the_ecu_refused_a_sequence() -> None:
     assert not core.sequencer.held and core.counts.reengages == 1
     ecu.report(core, 0.5, "off", "commanded_off")
     core.on_command(0.5, cmd(5, 0.5), lockstep=True)
+    ecu.report(core, 0.75, "off", "commanded_off")  # in flight (< the 0.3 s ECU timeout)
+    assert not core.sequencer.held
     ecu.report(core, 0.8, "off", "commanded_off")  # switched off at the cab: stays held
     assert core.sequencer.held
     ecu.report(core, 0.9, "off", "commanded_off")
