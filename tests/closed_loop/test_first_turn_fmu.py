@@ -63,7 +63,8 @@ def test_cli_writes_metrics_and_trajectory(tmp_path: Path) -> None:
         == 0
     )
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert set(metrics) == {"tracking", "timing", "steps"} and metrics["steps"] == 15
+    assert set(metrics) == {"tracking", "timing", "steps", "exit"} and metrics["steps"] == 15
+    assert metrics["exit"] == {"reason": "completed"}
     data = np.load(tmp_path / "trajectory.npz")
     assert data["state"].shape == (15, 6)
     assert (tmp_path / "trajectory.csv").read_text().count("\n") == 16
