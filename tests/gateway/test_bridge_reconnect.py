@@ -12,6 +12,7 @@ from contextlib import contextmanager
 
 import can
 import zenoh
+from polling import token_alive, wait_for
 
 from can_tcp import CanHub
 from contract import Command, GatewayAck, KeySpace, PlantState, decode, encode, loopback
@@ -25,20 +26,6 @@ from sil.virtual_ecu import VirtualEcu
 KEYS = KeySpace(vehicle_id="gwreconnect")
 TS = 0.1
 CODEC = CanCodec()
-
-
-def _wait_for(predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.01)
-    return False
-
-
-def _gateway_alive(session: zenoh.Session) -> bool:
-    replies = list(session.liveliness().get(KEYS.alive("gateway"), timeout=0.5))
-    return any(r.ok is not None for r in replies)
 
 
 @contextmanager
@@ -110,7 +97,7 @@ def _first_command(bus: can.BusABC, session: int) -> ArticulatedCmd:
 
 def _engage(driver: Driver, ecu: VirtualEcu, gateway: Gateway, first: int) -> int:
     ecu.announce()
-    assert _wait_for(lambda: gateway.core.session == ecu.rules.session_token)
+    assert wait_for(lambda: gateway.core.session == ecu.rules.session_token)
     for k in range(first, first + 8):
         if driver.step(k, ecu):
             return k
@@ -126,22 +113,24 @@ def test_restarted_hub_is_reconnected_and_the_handshake_starts_from_off(
         driver = Driver(port)
         ecu_bus = can.Bus(interface="tcphub", channel=hub.channel)
         try:
-            assert _wait_for(lambda: _gateway_alive(driver.plant))
+            assert wait_for(lambda: token_alive(driver.plant, KEYS.alive("gateway")))
             time.sleep(0.2)  # the subscriptions reach the gateway's session
             k = _engage(driver, VirtualEcu(ecu_bus), gateway, 0)
 
             hub.stop()  # the hub goes: both ends lose the bus
-            assert _wait_for(lambda: gateway.bus_lost_at is not None)
+            assert wait_for(lambda: gateway.bus_lost_at is not None)
             ecu_bus.shutdown()
             time.sleep(1.0)  # a few failed reopens: the back-off has grown
             assert gateway.reconnects == 0 and not gateway.failed.is_set()
-            assert _gateway_alive(driver.plant)  # within bus_lost_s the token stays
+            assert token_alive(
+                driver.plant, KEYS.alive("gateway")
+            )  # within bus_lost_s the token stays
 
             old_token = gateway.core.session
             hub = CanHub(hub_port).start()  # the same port again
             ecu_bus = can.Bus(interface="tcphub", channel=hub.channel)
             ecu = VirtualEcu(ecu_bus)  # the ECU restarted too: off, a new session token
-            assert _wait_for(lambda: gateway.reconnects == 1)
+            assert wait_for(lambda: gateway.reconnects == 1)
             first = _first_command(ecu_bus, old_token)
             assert first.mode == "off" and (first.v_f, first.omega1, first.omega2) == (0, 0, 0)
             k = _engage(driver, ecu, gateway, k + 1)
@@ -160,11 +149,13 @@ def test_hub_that_never_returns_withdraws_the_token(free_port: Callable[[], int]
     with _gateway(hub, port, bus_lost_s=0.5) as gateway:
         observer = zenoh.open(zenoh.Config.from_json5(loopback(None, [port])))
         try:
-            assert _wait_for(lambda: _gateway_alive(observer))
+            assert wait_for(lambda: token_alive(observer, KEYS.alive("gateway")))
             hub.stop()
             assert gateway.failed.wait(10.0)
             assert "CAN bus lost for 0.5 s" in gateway.failure and "\n" not in gateway.failure
-            assert _wait_for(lambda: not _gateway_alive(observer))  # the object still lives
+            assert wait_for(
+                lambda: not token_alive(observer, KEYS.alive("gateway"))
+            )  # the object still lives
         finally:
             observer.close()
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import can
 import pytest
 import zenoh
+from polling import token_alive, wait_for
 
 from contract import Command, EcuStatus, GatewayAck, KeySpace, PlantState, decode, encode, loopback
 from contract import encoding as contract_encoding
@@ -36,20 +37,6 @@ class Loop:
     ecu_bus: can.BusABC
 
 
-def _wait_for(predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.01)
-    return False
-
-
-def _gateway_visible(session: zenoh.Session) -> bool:
-    replies = list(session.liveliness().get(KEYS.alive("gateway"), timeout=0.5))
-    return any(r.ok is not None for r in replies)
-
-
 @contextmanager
 def _loop(clock: ClockMode, port: int) -> Iterator[Loop]:
     channel = f"gw-{clock}-{port}"
@@ -66,10 +53,15 @@ def _loop(clock: ClockMode, port: int) -> Iterator[Loop]:
     controller = zenoh.open(zenoh.Config.from_json5(loopback(None, [port])))
     plant = zenoh.open(zenoh.Config.from_json5(loopback(None, [port])))
     try:
-        assert _wait_for(lambda: _gateway_visible(controller) and _gateway_visible(plant))
+        assert wait_for(
+            lambda: (
+                token_alive(controller, KEYS.alive("gateway"))
+                and token_alive(plant, KEYS.alive("gateway"))
+            )
+        )
         ecu = VirtualEcu(ecu_bus)
         ecu.announce()  # the ECU's session token: without it the gateway sends only "off"
-        assert _wait_for(lambda: gateway.core.session == ecu.rules.session_token)
+        assert wait_for(lambda: gateway.core.session == ecu.rules.session_token)
         yield Loop(gateway, controller, plant, ecu, ecu_bus)
     finally:
         gateway.stop()
@@ -155,7 +147,7 @@ def test_lockstep_commands_become_frames_the_ecu_applies_then_liveliness_loss_st
             received.append(decode(sample.payload.to_bytes(), EcuStatus))
         return len(received) == 10
 
-    assert _wait_for(drain)
+    assert wait_for(drain)
     assert [s.state for s in received] == ["engaged"] * 10
     assert received[-1].gamma == pytest.approx(0.09) and received[-1].phi == pytest.approx(-0.09)
 
@@ -216,7 +208,7 @@ def test_commands_from_a_session_without_the_token_never_reach_the_bus(lockstep:
         cmd_pub.put(encode(Command(seq=k, t=k * TS, u=(1.0, 0.0, 0.0))))
         time.sleep(0.02)
     cmd_pub.put(b'{"type":"command","version":1,"seq":9,"t":NaN}')  # malformed: rejected
-    assert _wait_for(lambda: loop.gateway.stats()["commands_rejected"] >= 5, timeout=3.0)
+    assert wait_for(lambda: loop.gateway.stats()["commands_rejected"] >= 5, timeout=3.0)
     loop.ecu.receive(0.5, timeout=0.1, until_counter=-1)
     assert loop.ecu.rules.counts.applied == 0
     assert loop.ecu.last_command is not None and loop.ecu.last_command.mode == "off"

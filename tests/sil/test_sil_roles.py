@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
+from polling import wait_for
 
 from contract import KeySpace, loopback
 from contract.zenoh_config import with_auth
@@ -22,15 +23,6 @@ from sil.credentials import RunCredentials, password_from
 
 KEYS = KeySpace(vehicle_id="roles")
 SIL_DICTIONARY = Path(__file__).resolve().parents[2] / "config" / "zenoh" / "credentials.txt"
-
-
-def _wait_for(predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 @pytest.fixture
@@ -57,13 +49,13 @@ def test_leaked_plant_password_cannot_pose_as_controller(
     leaked = open_session(credentials.secure(loopback(None, [port]), "plant"))
     controller = None
     try:
-        assert _wait_for(lambda: len(list(leaked.info.peers_zid())) == 1)
+        assert wait_for(lambda: len(list(leaked.info.peers_zid())) == 1)
         time.sleep(0.3)  # the gateway's subscriptions reach the new peer
         queryable = leaked.declare_queryable(KEYS.nmpc_config, lambda q: q.reply(q.key_expr, b"x"))
         token = leaked.liveliness().declare_token(KEYS.alive("controller"))
         leaked.put(KEYS.nmpc_cmd, b"forged")
         leaked.put(KEYS.plant_state, b"own key")
-        assert _wait_for(lambda: ("state", b"own key") in got)  # the link carries its own role
+        assert wait_for(lambda: ("state", b"own key") in got)  # the link carries its own role
         replies = list(gateway.get(KEYS.nmpc_config, timeout=1.0))
         assert [r for r in replies if r.ok is not None] == []
         assert ("cmd", b"forged") not in got and alive == []
@@ -71,11 +63,11 @@ def test_leaked_plant_password_cannot_pose_as_controller(
         assert [r for r in probe if r.ok is not None] == []
 
         controller = open_session(credentials.secure(loopback(None, [port]), "controller"))
-        assert _wait_for(lambda: len(list(controller.info.peers_zid())) == 1)
+        assert wait_for(lambda: len(list(controller.info.peers_zid())) == 1)
         time.sleep(0.3)
         controller_token = controller.liveliness().declare_token(KEYS.alive("controller"))
         controller.put(KEYS.nmpc_cmd, b"real")
-        assert _wait_for(lambda: ("cmd", b"real") in got and alive == [True])
+        assert wait_for(lambda: ("cmd", b"real") in got and alive == [True])
         assert ("cmd", b"forged") not in got
         del queryable, token, controller_token
     finally:
@@ -113,7 +105,7 @@ def test_other_dictionary_users_are_readers_through_the_cli_options(
     try:
         seen: list[bytes] = []
         status = observer.declare_subscriber(KEYS.ecu_status, lambda s: seen.append(_bytes(s)))
-        assert _wait_for(lambda: len(list(observer.info.peers_zid())) == 1)
+        assert wait_for(lambda: len(list(observer.info.peers_zid())) == 1)
         time.sleep(0.3)
         token = observer.liveliness().declare_token(KEYS.alive("controller"))
         observer.put(KEYS.nmpc_cmd, b"forged")
@@ -122,7 +114,7 @@ def test_other_dictionary_users_are_readers_through_the_cli_options(
             gateway.put(KEYS.ecu_status, b"status")
             return bool(seen)
 
-        assert _wait_for(status_seen)
+        assert wait_for(status_seen)
         time.sleep(0.3)
         assert got == [] and alive == []
         del status, token

@@ -5,11 +5,11 @@ changes nothing in the second."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import zenoh
+from polling import wait_for
 
 from contract import KeySpace, PlantState, encode, loopback
 from contract.zenoh_session import open_session
@@ -60,8 +60,8 @@ def test_two_plant_runs_against_one_gateway_and_controller_both_complete(
             late_first_run = PlantState(seq=5, t=0.5, x=(0.0,) * 6, run=gateway.runs.current)
             second = _plant_run(tmp_path / "second", (controller_port, gateway_port), channel)
             _publish_late((controller_port, gateway_port), late_first_run)
-            assert _wait_for(lambda: service.status()["old_run_samples"] == 1)
-            assert _wait_for(lambda: gateway.runs.old_samples == 1)
+            assert wait_for(lambda: service.status()["old_run_samples"] == 1)
+            assert wait_for(lambda: gateway.runs.old_samples == 1)
             stats = service.status()
     finally:
         gateway.stop()
@@ -80,12 +80,3 @@ def test_two_plant_runs_against_one_gateway_and_controller_both_complete(
 def _publish_late(ports: tuple[int, int], state: PlantState) -> None:
     with zenoh.open(zenoh.Config.from_json5(loopback(None, list(ports)))) as session:
         session.put(KEYS.plant_state, encode(state))
-
-
-def _wait_for(predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return False
