@@ -37,6 +37,7 @@ def test_trailer_aware_first_turn_within_the_papers_bands() -> None:
     assert m["tracking"]["path"]["cross_track_turn_max"] < 0.12
 
 
+@pytest.mark.slow  # ~45 s: CI runs it in its slow step
 def test_tractor_only_trailer_cuts_the_turn_by_metres() -> None:
     m = _run("tractor")
     assert m["tracking"]["world"]["ey_turn_max"] > 2.0

@@ -116,6 +116,7 @@ def _closed_loop(solver_name: str, steps: int) -> tuple[dict, np.ndarray]:
     return metrics_for(log, reference), log.arrays()["state"][:, :2]
 
 
+@pytest.mark.slow  # ~45 s: CI runs it in its slow step
 def test_first_turn_closed_loop_within_the_bands_and_on_the_baseline_path() -> None:
     steps = 300  # first row and the first headland turn
     fast, fast_xy = _closed_loop("fast", steps)
