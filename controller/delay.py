@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
+from controller.fast_stage import rk4_steps
 from controller.model import ACTUATED_STATE_NAMES, NU, NX, VehicleParams, actuated_xdot
 
 EXTENDED_STATE_NAMES: tuple[str, ...] = (*ACTUATED_STATE_NAMES, "d2", "w_x", "w_y")
@@ -52,14 +53,7 @@ class Predictor:
         x, u, dt = ca.SX.sym("x", NXA), ca.SX.sym("u", NU), ca.SX.sym("dt")
         f = ca.Function("f", [x, u], [_xdot(vehicle, lags, x, u)])
         steps = 4
-        h = dt / steps
-        xn = x
-        for _ in range(steps):
-            k1 = f(xn, u)
-            k2 = f(xn + h / 2 * k1, u)
-            k3 = f(xn + h / 2 * k2, u)
-            k4 = f(xn + h * k3, u)
-            xn = xn + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xn = rk4_steps(f, x, u, dt / steps, steps)
         self._step = ca.Function("F", [x, u, dt], [xn])
         self._step_jac = ca.Function("FA", [x, u, dt], [xn, ca.jacobian(xn, x)])
         self.symbolic = (x, u, dt, xn)  # for callers that fuse an output map into one call

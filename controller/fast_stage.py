@@ -18,7 +18,11 @@ def rk4(f: ca.Function, Ts: float, steps: int) -> ca.Function:
     """Explicit RK4 over one sample with `steps` substeps, input held constant."""
     x = ca.SX.sym("x", f.size1_in(0))
     u = ca.SX.sym("u", f.size1_in(1))
-    h = Ts / steps
+    return ca.Function("F", [x, u], [rk4_steps(f, x, u, Ts / steps, steps)], ["x", "u"], ["x_next"])
+
+
+def rk4_steps(f: ca.Function, x: ca.SX, u: ca.SX, h: ca.SX | float, steps: int) -> ca.SX:
+    """`steps` explicit RK4 steps of length h from x, input u held: the symbolic end state."""
     xk = x
     for _ in range(steps):
         k1 = f(xk, u)
@@ -26,7 +30,7 @@ def rk4(f: ca.Function, Ts: float, steps: int) -> ca.Function:
         k3 = f(xk + h / 2 * k2, u)
         k4 = f(xk + h * k3, u)
         xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("F", [x, u], [xk], ["x", "u"], ["x_next"])
+    return xk
 
 
 def obstacle_count(config: NmpcConfig) -> int:

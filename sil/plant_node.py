@@ -132,20 +132,8 @@ class PlantNode:
         self._ack_sub = self.session.declare_subscriber(
             config.keys.gateway_ack, lambda sample: self._acks.put(sample.payload.to_bytes())
         )
-        self._state_pub = self.session.declare_publisher(
-            config.keys.plant_state,
-            encoding=encoding(PlantState),
-            congestion_control=zenoh.CongestionControl.DROP,
-            priority=zenoh.Priority.REAL_TIME,
-            express=True,
-        )
-        self._measurement_pub = self.session.declare_publisher(
-            config.keys.plant_measurement,
-            encoding=encoding(Measurement),
-            congestion_control=zenoh.CongestionControl.DROP,
-            priority=zenoh.Priority.REAL_TIME,
-            express=True,
-        )
+        self._state_pub = self._cyclic_publisher(config.keys.plant_state, PlantState)
+        self._measurement_pub = self._cyclic_publisher(config.keys.plant_measurement, Measurement)
         self.actuators = Actuators(config.actuators)
         self.sensors = (
             SensorSuite(config.sensors, _plant_geometry(config.params), config.Ts)
@@ -153,6 +141,16 @@ class PlantNode:
             else None
         )
         self._token = self.session.liveliness().declare_token(config.keys.alive("plant"))
+
+    def _cyclic_publisher(self, key: str, message: type) -> zenoh.Publisher:
+        """A per-step sample: dropped rather than queued when late, at real-time priority."""
+        return self.session.declare_publisher(
+            key,
+            encoding=encoding(message),
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=zenoh.Priority.REAL_TIME,
+            express=True,
+        )
 
     def step(self, k: int) -> StepRecord:
         """One sample; raises sil.fmu_plant.FmuError if the FMU refuses (the caller stops)."""
