@@ -29,6 +29,10 @@ PROGRESS, PROGRESS_RATE = NX, NU  # indices of s (state) and v_s (input), path f
 PATH_VF_WEIGHT = 1.0  # v_f^2 weight of the path formulation (the paper's 25 holds the vehicle back)
 STANDSTILL_SPEED = 0.2  # m/s; below about this speed steering costs extra (path formulation)
 POINT_SPEED_WEIGHT = 500.0  # (controlled point's speed - progress rate)^2 (path formulation)
+# m/s; v_s's bound sits this far above the cap it is drawn to: with the target on the bound, the
+# bound was weakly active at every node of a row (zero slack, zero multiplier), a degenerate QP
+# on which HPIPM needed twice the time formulation's iterations (10 against 5)
+CAP_MARGIN = 0.02
 
 
 def dims(config: NmpcConfig) -> tuple[int, int, int]:
@@ -91,13 +95,14 @@ def model_function(config: NmpcConfig) -> ca.Function:
 
 
 def input_bounds(config: NmpcConfig) -> ca.Function:
-    """(r) -> (u_lb, u_ub) of one node: constant, except the path formulation's v_s cap r[5]."""
+    """(r) -> (u_lb, u_ub) of one node: constant, except the path formulation's v_s bound,
+    CAP_MARGIN above the speed cap r[5] (and never above v_max)."""
     a = ocp_arrays(config)
     nr = dims(config)[2]
     r = ca.SX.sym("r", nr)
     ub = ca.SX(ca.DM(a.u_ub))
     if config.reference == "path":
-        ub[PROGRESS_RATE] = ca.fmin(ca.fmax(r[5], 0.0), config.v_max)
+        ub[PROGRESS_RATE] = ca.fmin(ca.fmax(r[5], 0.0) + CAP_MARGIN, config.v_max)
     return ca.Function("u_bounds", [r], [ca.DM(a.u_lb), ub], ["r"], ["lb", "ub"])
 
 

@@ -47,6 +47,7 @@ from sil.fmu_variables import VariableNames
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
 from sil.operator_events import OperatorStop, StartOffset, scenario_stops
+from sil.path_end import PathEnd
 from sil.plant_node import PlantNode, PlantNodeConfig, StepRecord
 from sil.ports import free_loopback_ports
 from sil.progress import Progress
@@ -284,7 +285,11 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
         context = RunContext(config, keys, plant, components, (recorder, can_log, mcap))
         hooks.on_start(context)
         started.append(True)
-        loop = _run_loop(context, steps, reference, hooks)
+        # the path formulation ends at the path end, as closed-loop does (unless --steps is given)
+        path_end = None
+        if nmpc.reference == "path" and config.steps is None:
+            path_end = PathEnd(nmpc, reference.states())
+        loop = _run_loop(context, steps, reference, hooks, path_end)
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     if loop.exit_reason == "completed" and (error := _output_error(context)):
         loop.exit_reason = f"output_error: {error}"  # failed while the files were closed
@@ -452,7 +457,11 @@ class LoopLog:
 
 
 def _run_loop(
-    context: RunContext, steps: int, reference: ReferencePath, hooks: RunHooks
+    context: RunContext,
+    steps: int,
+    reference: ReferencePath,
+    hooks: RunHooks,
+    path_end: PathEnd | None = None,
 ) -> LoopLog:
     plant = context.plant
     loop = LoopLog()
@@ -474,6 +483,9 @@ def _run_loop(
                 break
             if not hooks.on_step(k, context, record):
                 loop.exit_reason = "stopped_by_hook"
+                break
+            if path_end is not None and path_end.update(record.x_true, record.applied.v_f):
+                log.info("path completed at step %d: the run ends", k)
                 break
             if error := _output_error(context):
                 loop.exit_reason = f"output_error: {error}"
