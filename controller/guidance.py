@@ -137,6 +137,8 @@ class Guidance:
         self._vs_last = 0.0  # progress rate of the last command
         self._last_point = np.zeros(2)  # controlled point at the last progress measurement
         self._stall_from, self._stall_steps = 0.0, 0  # progress where a stall began, its length
+        self._applied_v: float | None = None  # v_f in force this step, if the caller knows it
+        self._held = False  # that v_f is a hold (about 0) against our own command
 
     def step(
         self,
@@ -160,8 +162,13 @@ class Guidance:
         x = validate_plant_state(x)
         if not isinstance(t, int | np.integer) or isinstance(t, bool) or t < 0:
             raise ValueError(f"step index must be an integer >= 0, got {t!r}")
+        self._applied_v, self._held = None, False
         if u_applied is not None:
+            commanded = float(self.u_last[0])
             self.u_last = validate_input(u_applied, "u_applied")
+            self._applied_v = float(self.u_last[0])
+            # an operator or the ECU holding the vehicle (applied 0 against our command)
+            self._held = self._applied_v < STALL_V <= commanded
         if beta_reason and not self.stopping:
             self._latch_stop(beta_reason)
         if self.stopping:
@@ -311,27 +318,30 @@ class Guidance:
         return self._issue(t, result.u, MODE_NMPC, True, result)
 
     def _stalled(self, v_f: float) -> str:
-        """Why the path formulation is stuck (a plan that keeps standing short of the path end,
-        e.g. in a turn tighter than the vehicle can drive), or ''. Never sit still in "nmpc"."""
+        """Why the path formulation is stuck short of the path end, or ''. Never sit still in
+        "nmpc". Stuck: under STALL_PROGRESS_M of progress in STALL_S while either the plan keeps
+        standing (v_f < STALL_V, e.g. a turn tighter than the vehicle can drive) or the vehicle
+        is driven (applied v_f >= STALL_V) but does not move (stuck, slipping, a dead drive).
+        An operator or ECU hold (applied 0 against our command) is neither: it ends by itself."""
         if self.path is None or self.progress is None:
             return ""
         ahead = self.progress < self.path.length - 0.5  # closer: arriving, not stalled
-        if not ahead or v_f >= STALL_V:
+        standing_plan = v_f < STALL_V
+        driven = self._applied_v is not None and self._applied_v >= STALL_V
+        if not ahead or self._held or not (standing_plan or driven):
             self._stall_from, self._stall_steps = self.progress, 0
             return ""
         self._stall_steps += 1
-        if self._stall_steps * self.config.Ts < STALL_S:
+        if self._stall_steps * self.config.Ts < STALL_S - 1e-9:
             return ""
-        if (
-            self.progress - self._stall_from >= STALL_PROGRESS_M
-        ):  # slow, but moving on: a new window
+        if self.progress - self._stall_from >= STALL_PROGRESS_M:  # slow, but moving on
             self._stall_from, self._stall_steps = self.progress, 0
             return ""
-        return (
-            f"stalled at s = {self.progress - self.approach_m:.1f} m: under "
-            f"{STALL_PROGRESS_M:g} m of progress in {STALL_S:g} s, short of the path end "
-            "(a turn tighter than the vehicle can follow?)"
-        )
+        at = f"stalled at s = {self.progress - self.approach_m:.1f} m: under "
+        at += f"{STALL_PROGRESS_M:g} m of progress in {STALL_S:g} s, short of the path end"
+        if standing_plan:
+            return f"{at} (the plan stands: a turn tighter than the vehicle can follow?)"
+        return f"{at} (driven at {self._applied_v:.2f} m/s but not moving: stuck or slipping?)"
 
     def _fail(self, t: int, result: SolveResult) -> Command:
         self.failures += 1

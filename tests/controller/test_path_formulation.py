@@ -10,7 +10,7 @@ import pytest
 from controller.approach import dubins
 from controller.baseline import BaselineSolver
 from controller.config import NmpcConfig
-from controller.fast import FastSolver
+from controller.fast import FastOptions, FastSolver
 from controller.guidance import MODE_NMPC, MODE_STOP, Guidance
 from controller.model import NU, NX
 from controller.path_table import BRAKE_DECEL, PathTable
@@ -19,6 +19,11 @@ from controller.reference import paper_field, sample_path
 REF = paper_field()
 TABLE = PathTable.from_states(REF.states(), REF.Ts)
 PATH_CFG = NmpcConfig(solver="fast", reference="path")
+
+
+@pytest.fixture(scope="module")
+def path_solver() -> FastSolver:
+    return FastSolver(PATH_CFG)  # compiled once (seconds); each Guidance resets it
 
 
 def test_the_default_is_the_path_formulation_and_bad_options_are_refused() -> None:
@@ -61,10 +66,14 @@ def _solve_from_start(solver: object) -> object:
     return solver.solve(np.append(z, 0.0), TABLE.parameters(s_bar), np.zeros(NU + 1))
 
 
-@pytest.mark.parametrize("solver_class", [FastSolver, BaselineSolver])
-def test_both_solvers_plan_forward_progress_within_the_cap(solver_class: type) -> None:
-    config = PATH_CFG.updated(solver="fast" if solver_class is FastSolver else "baseline")
-    r = _solve_from_start(solver_class(config))
+@pytest.mark.parametrize("name", ["fast", "baseline"])
+def test_both_solvers_plan_forward_progress_within_the_cap(
+    name: str, path_solver: FastSolver
+) -> None:
+    config = PATH_CFG.updated(solver=name)
+    solver = path_solver if name == "fast" else BaselineSolver(config)
+    solver.reset()
+    r = _solve_from_start(solver)
     assert r.ok, r.status
     s_plan, v_s = r.x_plan[:, NX], r.u_plan[:, NU]
     assert np.all(np.diff(s_plan) >= -1e-6) and s_plan[-1] > 0.5  # it moves along the path
@@ -73,9 +82,10 @@ def test_both_solvers_plan_forward_progress_within_the_cap(solver_class: type) -
     assert np.all(np.abs(np.diff(np.concatenate([[0.0], v_s]))) <= config.progress_dv_max + 1e-6)
 
 
-def test_reversing_is_allowed_only_when_asked() -> None:
-    assert FastSolver(PATH_CFG)._qp._arrays.u_lb[0] == 0.0
-    assert FastSolver(PATH_CFG.updated(allow_reverse=True))._qp._arrays.u_lb[0] < 0.0
+def test_reversing_is_allowed_only_when_asked(path_solver: FastSolver) -> None:
+    assert path_solver._qp._arrays.u_lb[0] == 0.0
+    reversing = FastSolver(PATH_CFG.updated(allow_reverse=True), FastOptions(jit=False))
+    assert reversing._qp._arrays.u_lb[0] < 0.0
 
 
 @pytest.mark.parametrize(("reference", "beta"), [("path", math.radians(70)), ("time", 1.8)])
@@ -90,16 +100,16 @@ def test_a_jackknifed_plant_is_a_controlled_stop_with_a_reason(reference: str, b
     assert g.step(np.zeros(NX), 1).mode == MODE_STOP  # latched
 
 
-def test_a_start_far_away_is_refused_naming_distance_and_heading() -> None:
-    g = Guidance(PATH_CFG, REF)
+def test_a_start_far_away_is_refused_naming_distance_and_heading(path_solver: FastSolver) -> None:
+    g = Guidance(PATH_CFG, REF, solver=path_solver)
     x = np.array([-80.0, -30.0, math.pi, 0.0, 0.0, 0.0])
     cmd = g.step(x, 0)
     assert cmd.mode == MODE_STOP
     assert "85.4 m from the path start" in cmd.status and "heading 180 deg" in cmd.status
 
 
-def test_an_off_path_start_gets_a_lead_in_ending_on_the_path_start() -> None:
-    g = Guidance(PATH_CFG, REF)
+def test_an_off_path_start_gets_a_lead_in_ending_on_the_path_start(path_solver: FastSolver) -> None:
+    g = Guidance(PATH_CFG, REF, solver=path_solver)
     cmd = g.step(np.array([0.0, 2.0, 0.0, 0.0, 0.0, 0.0]), 0)
     assert cmd.mode == MODE_NMPC and g.approach_m > 10.0
     assert cmd.progress == pytest.approx(-g.approach_m, abs=0.05)
@@ -119,15 +129,17 @@ def test_dubins_ends_on_the_goal_pose_with_bounded_curvature(start: tuple, yaw: 
     assert sum(seg.length for seg in segments) >= math.hypot(*start) - 1e-9
 
 
-def test_an_engagement_standing_on_the_path_joins_it_there_not_at_its_start() -> None:
+def test_an_engagement_standing_on_the_path_joins_it_there_not_at_its_start(
+    path_solver: FastSolver,
+) -> None:
     # on row 2 (runs along -x at y = 10), facing along it: a re-engagement mid-field
-    g = Guidance(PATH_CFG, REF)
+    g = Guidance(PATH_CFG, REF, solver=path_solver)
     cmd = g.step(np.array([20.0, 10.1, math.pi, 0.0, 0.0, 0.0]), 0)
     row2_mid = float(TABLE.project(np.array([20.0, 10.0]), 0.0, TABLE.length)[0])
     assert cmd.mode == MODE_NMPC and g.approach_m == 0.0
     assert cmd.progress == pytest.approx(row2_mid, abs=0.05)
     # facing against the row there: not an entry, a lead-in from the path start's side
-    g = Guidance(PATH_CFG, REF)
+    g = Guidance(PATH_CFG, REF, solver=path_solver)
     cmd = g.step(np.array([20.0, 10.1, 0.0, 0.0, 0.0, 0.0]), 0)
     assert cmd.mode == MODE_NMPC and g.approach_m > 10.0 and cmd.progress < 0.0
 
