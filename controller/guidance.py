@@ -18,6 +18,7 @@ from __future__ import annotations
 import importlib
 import logging
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -136,9 +137,9 @@ class Guidance:
         self._s_plan: np.ndarray | None = None  # progress of the last accepted plan's nodes
         self._vs_last = 0.0  # progress rate of the last command
         self._last_point = np.zeros(2)  # controlled point at the last progress measurement
-        self._stall_from, self._stall_steps = 0.0, 0  # progress where a stall began, its length
+        # progress over the last STALL_S of samples that could be a stall (sliding window)
+        self._stall_window: deque[float] = deque(maxlen=round(STALL_S / self.config.Ts) + 1)
         self._applied_v: float | None = None  # v_f in force this step, if the caller knows it
-        self._held = False  # that v_f is a hold (about 0) against our own command
 
     def step(
         self,
@@ -162,13 +163,10 @@ class Guidance:
         x = validate_plant_state(x)
         if not isinstance(t, int | np.integer) or isinstance(t, bool) or t < 0:
             raise ValueError(f"step index must be an integer >= 0, got {t!r}")
-        self._applied_v, self._held = None, False
+        self._applied_v = None
         if u_applied is not None:
-            commanded = float(self.u_last[0])
             self.u_last = validate_input(u_applied, "u_applied")
             self._applied_v = float(self.u_last[0])
-            # an operator or the ECU holding the vehicle (applied 0 against our command)
-            self._held = self._applied_v < STALL_V <= commanded
         if beta_reason and not self.stopping:
             self._latch_stop(beta_reason)
         if self.stopping:
@@ -322,21 +320,19 @@ class Guidance:
         "nmpc". Stuck: under STALL_PROGRESS_M of progress in STALL_S while either the plan keeps
         standing (v_f < STALL_V, e.g. a turn tighter than the vehicle can drive) or the vehicle
         is driven (applied v_f >= STALL_V) but does not move (stuck, slipping, a dead drive).
-        An operator or ECU hold (applied 0 against our command) is neither: it ends by itself."""
+        An operator or ECU hold (applied 0, our plan driving on) is neither: it ends by itself."""
         if self.path is None or self.progress is None:
             return ""
         ahead = self.progress < self.path.length - 0.5  # closer: arriving, not stalled
         standing_plan = v_f < STALL_V
         driven = self._applied_v is not None and self._applied_v >= STALL_V
-        if not ahead or self._held or not (standing_plan or driven):
-            self._stall_from, self._stall_steps = self.progress, 0
+        if not ahead or not (standing_plan or driven):
+            self._stall_window.clear()
             return ""
-        self._stall_steps += 1
-        if self._stall_steps * self.config.Ts < STALL_S - 1e-9:
-            return ""
-        if self.progress - self._stall_from >= STALL_PROGRESS_M:  # slow, but moving on
-            self._stall_from, self._stall_steps = self.progress, 0
-            return ""
+        window = self._stall_window
+        window.append(self.progress)
+        if len(window) < window.maxlen or window[-1] - window[0] >= STALL_PROGRESS_M:
+            return ""  # not that long yet, or slow but moving on
         at = f"stalled at s = {self.progress - self.approach_m:.1f} m: under "
         at += f"{STALL_PROGRESS_M:g} m of progress in {STALL_S:g} s, short of the path end"
         if standing_plan:
