@@ -14,8 +14,12 @@ import numpy as np
 
 from controller.config import NmpcConfig
 from controller.ocp import (
+    GAMMA,
+    PHI,
+    PROGRESS,
     dims,
     input_bounds,
+    lag_index,
     model_function,
     obstacle_function,
     ocp_arrays,
@@ -198,11 +202,14 @@ class BaselineSolver:
         zero speed makes the KKT matrix nearly singular and costs IPOPT seconds of regularisation.
         """
         N, a, NX, NU, STAGE = self.config.N, self._arrays, self.nx, self.nu, self.stage
+        nodes = np.zeros((N + 1, NX))
         if self.config.reference == "path":  # x, y, yaw and s_bar of the path window
-            nodes = np.zeros((N + 1, NX))
-            nodes[:, :3], nodes[:, NX - 1] = x_ref[:, :3], x_ref[:, 4]
+            nodes[:, :3], nodes[:, PROGRESS] = x_ref[:, :3], x_ref[:, 4]
         else:
-            nodes = x_ref.copy()
+            nodes[:, : x_ref.shape[1]] = x_ref
+        if self.config.lagged:  # the servos at rest on the reference angles
+            lag = lag_index(self.config)
+            nodes[:, lag], nodes[:, lag + 1] = nodes[:, GAMMA], nodes[:, PHI]
         nodes[0] = x0
         speed = np.linalg.norm(np.diff(x_ref[:, :2], axis=0), axis=1) / self.config.Ts
         speed = np.clip(speed, a.u_lb[0], a.u_ub[0])

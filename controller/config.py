@@ -11,6 +11,7 @@ from controller.obstacles import Ellipse
 
 SOLVERS = ("baseline", "fast")
 REFERENCES = ("path", "time")  # progress along the path as an OCP state, or the paper's clock
+MAX_LAG_S = 5.0  # longest servo lag the NMPC models (s)
 REGISTERED_SOLVERS: set[str] = set()  # added by controller.guidance.register_solver
 
 
@@ -47,6 +48,9 @@ class NmpcConfig:
     speed_weight: float = 20.0  # path formulation: (progress rate - planned speed at s)^2
     standstill_steer_weight: float = 50.0  # extra omega^2 cost near v_f = 0 (no steering at rest)
     progress_dv_max: float = 0.05  # per step change of the progress rate (m/s)
+    # The plant's servo lags (tau_gamma, tau_phi, tau_v in s) in the NMPC's own model: any > 0
+    # adds the states [gamma_cmd, phi_cmd, v_act] after the others; all 0 = the paper's model.
+    lags: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, VehicleParams):
@@ -86,12 +90,18 @@ class NmpcConfig:
             isinstance(o, Ellipse) for o in self.obstacles
         ):
             raise ValueError("NmpcConfig.obstacles must be a tuple of Ellipse")
+        _check_lags(self.lags)
         if (
             not isinstance(self.max_iter, int)
             or isinstance(self.max_iter, bool)
             or self.max_iter < 1
         ):
             raise ValueError(f"NmpcConfig.max_iter must be an integer >= 1, got {self.max_iter!r}")
+
+    @property
+    def lagged(self) -> bool:
+        """The NMPC predicts through the servo lags (three more states)."""
+        return any(tau > 0 for tau in self.lags)
 
     def updated(self, **changes: Any) -> NmpcConfig:
         """A validated copy with some options changed (unknown names are an error)."""
@@ -102,6 +112,18 @@ class NmpcConfig:
                 f"NmpcConfig: unknown option(s) {sorted(unknown)}; known: {sorted(known)}"
             )
         return replace(self, **changes)
+
+
+def _check_lags(lags: object) -> None:
+    ok = isinstance(lags, tuple) and len(lags) == 3
+    for tau in lags if ok else ():
+        bad = isinstance(tau, bool) or not isinstance(tau, int | float)
+        ok = ok and not bad and math.isfinite(tau) and 0 <= tau <= MAX_LAG_S
+    if not ok:
+        raise ValueError(
+            f"NmpcConfig.lags must be (tau_gamma, tau_phi, tau_v) in [0, {MAX_LAG_S:g}] s, "
+            f"got {lags!r}"
+        )
 
 
 def _check_choice(name: str, value: object, choices: tuple[str, ...]) -> None:

@@ -86,7 +86,7 @@ class StructuredQp:
         N, nh, a = self.N, self.nh, self._arrays
         NX, NU, NZ, NS = self.nx, self.nu, self.nz, self.ns
         NW = NX + NU
-        stage = _compiled(stage_function(config, rk4_steps, eig_floor), jit).map(N, "serial")
+        stage = _compiled_stage(config, rk4_steps, eig_floor, jit).map(N, "serial")
         terminal = terminal_function(config, eig_floor)
         bounds = input_bounds(config)
         X, U = ca.SX.sym("X", NX, N + 1), ca.SX.sym("U", NU, N)
@@ -266,6 +266,14 @@ class StructuredQp:
             offset += NZ + NU + nh
         rows.append(offset + np.arange(nh))
         return np.concatenate(rows)
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled_stage(config: NmpcConfig, rk4_steps: int, eig_floor: float, jit: bool) -> ca.Function:
+    """The stage map of one problem, compiled once per process: the C compiler takes seconds,
+    and a new solver for the same problem (a restart, the next run, a test) needs the same code.
+    """
+    return _compiled(stage_function(config, rk4_steps, eig_floor), jit)
 
 
 def _compiled(f: ca.Function, jit: bool) -> ca.Function:

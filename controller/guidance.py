@@ -19,14 +19,14 @@ import importlib
 import logging
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from controller.approach import dubins
 from controller.config import REGISTERED_SOLVERS, NmpcConfig
 from controller.model import NU, NX, STATE_NAMES, plant_to_controller
-from controller.ocp import ocp_arrays, reference_window
+from controller.ocp import GAMMA, LAG_STATES, PHI, lag_index, ocp_arrays, reference_window
 from controller.path_table import PathTable
 from controller.reference import Line, ReferencePath, sample_path
 from controller.solver_api import NmpcSolver, SolveResult
@@ -144,6 +144,7 @@ class Guidance:
         t: int,
         u_applied: np.ndarray | None = None,
         drift: np.ndarray | None = None,
+        servos: np.ndarray | None = None,
     ) -> Command:
         """Command for step t from the plant's trailer-aware state [x_t, y_t, theta_r, gamma, beta, phi].
 
@@ -151,6 +152,8 @@ class Guidance:
         drift: an estimated world-frame slide of the whole vehicle (m/s, e.g. a side slope; time
         formulation). The kinematics are translation-invariant, so the slid trajectory is the
         model's plus drift·t: tracking the window shifted by -drift·t is exact, offset-free.
+        servos: [gamma_cmd, phi_cmd, v_act] of a lagged NMPC model (config.lags), e.g. an
+        estimator's; None: the servos settled (the angles as measured, the last speed command).
         """
         x = np.asarray(x_plant, dtype=float) if np.shape(x_plant) == (NX,) else x_plant
         beta_reason = self._beta_out_of_range(x)
@@ -167,18 +170,19 @@ class Guidance:
         if self.stopping:
             return self._stop(int(t), f"stopping (latched): {self.stop_reason}", 0.0, 0)
         z = plant_to_controller(self.config.vehicle, self.config.model, x)
+        lag = self._servo_states(x, servos)
         slide = None if drift is None else _valid_drift(drift)
         if self.path is None:
             window = reference_window(self.reference, int(t), self.config.N)
             if slide is not None:
                 window = _slid(window, slide, self.config.Ts)
             z[2] += 2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))  # path's branch
-            result = self._solve(z, window, self.u_last.copy())
+            result = self._solve(np.concatenate([z, lag]), window, self.u_last.copy())
         else:
             if slide is not None and np.any(slide != 0.0) and not self._drift_warned:
                 self._drift_warned = True  # said once: the path window is not shifted (yet)
                 log.warning("guidance: drift compensation applies to the time formulation only")
-            result = self._solve_on_path(z)
+            result = self._solve_on_path(z, lag)
         if result.ok:
             return self._accept(int(t), result)
         return self._fail(int(t), result)
@@ -245,7 +249,20 @@ class Guidance:
         )
         return ""
 
-    def _solve_on_path(self, z: np.ndarray) -> SolveResult:
+    def _servo_states(self, x: np.ndarray, servos: np.ndarray | None) -> np.ndarray:
+        """The lagged model's servo states (empty without lags)."""
+        if not self.config.lagged:
+            return np.zeros(0)
+        if servos is None:
+            return np.array([x[GAMMA], x[PHI], self.u_last[0]])
+        lag = np.asarray(servos, dtype=float)
+        if lag.shape != (LAG_STATES,) or not np.all(np.isfinite(lag)):
+            raise ValueError(
+                f"servos must be 3 finite numbers [gamma_cmd, phi_cmd, v_act], got {servos!r}"
+            )
+        return lag
+
+    def _solve_on_path(self, z: np.ndarray, lag: np.ndarray) -> SolveResult:
         N, Ts = self.config.N, self.config.Ts
         if self.progress is None:
             refusal = self._plan_approach(z)
@@ -273,7 +290,7 @@ class Guidance:
             s_bar[0] = s0
         window = path.parameters(s_bar)
         z[2] += 2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))  # path's branch
-        x0 = np.append(z, s0)
+        x0 = np.concatenate([z, [s0], lag])
         # the progress rate is virtual: never let it start above what the cap allows
         self._vs_last = min(self._vs_last, float(window[0, 5]) + self.config.progress_dv_max)
         result = self._solve(x0, window, np.append(self.u_last, self._vs_last))
@@ -297,6 +314,8 @@ class Guidance:
             result = self.solver.solve(z, window, u_prev)
         except (RuntimeError, ArithmeticError, ValueError) as exc:
             return _failed(f"solver error: {exc}", self.config.N)
+        if self.config.lagged and result.x_plan.ndim == 2:  # the plan without the servo states
+            result = replace(result, x_plan=result.x_plan[:, : lag_index(self.config)])
         finite = all(np.all(np.isfinite(a)) for a in (result.u, result.x_plan, result.u_plan))
         if result.ok and not finite:
             return _failed("non-finite solution", self.config.N, result.solve_ms)

@@ -7,6 +7,7 @@ input u = [v_f, omega1, omega2].
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -223,10 +224,25 @@ def actuated_xdot(
     p: VehicleParams, xa: ca.SX, u: ca.SX, tau_gamma: float, tau_phi: float, tau_v: float
 ) -> ca.SX:
     """actuated_dynamics' xdot as an expression of its first NX + 3 states."""
-    gamma_cmd, phi_cmd, v_act = xa[NX], xa[NX + 1], xa[NX + 2]
+    xdot, lag_dot = lagged_xdot(
+        lambda x, w: trailer_xdot(p, x, w), xa[:NX], xa[NX : NX + 3], u, (tau_gamma, tau_phi, tau_v)
+    )
+    return ca.vertcat(xdot, lag_dot)
+
+
+def lagged_xdot(
+    f: Callable[[ca.SX, ca.SX], ca.SX],
+    x: ca.SX,
+    lag: ca.SX,
+    u: ca.SX,
+    taus: tuple[float, float, float],
+) -> tuple[ca.SX, ca.SX]:
+    """Any six-state model f(x, u) behind first-order servos: (xdot, d/dt lag), lag =
+    [gamma_cmd, phi_cmd, v_act]. The vehicle feels what the servos deliver, not the command."""
+    tau_gamma, tau_phi, tau_v = taus
+    gamma_cmd, phi_cmd, v_act = lag[0], lag[1], lag[2]
     v = v_act if tau_v > 0 else u[0]
-    w1 = (gamma_cmd - xa[3]) / tau_gamma if tau_gamma > 0 else u[1]
-    w2 = (phi_cmd - xa[5]) / tau_phi if tau_phi > 0 else u[2]
-    xdot = trailer_xdot(p, xa[:NX], ca.vertcat(v, w1, w2))
+    w1 = (gamma_cmd - x[3]) / tau_gamma if tau_gamma > 0 else u[1]
+    w2 = (phi_cmd - x[5]) / tau_phi if tau_phi > 0 else u[2]
     dv = (u[0] - v_act) / tau_v if tau_v > 0 else 0.0
-    return ca.vertcat(xdot, u[1], u[2], dv)
+    return f(x, ca.vertcat(v, w1, w2)), ca.vertcat(u[1], u[2], dv)

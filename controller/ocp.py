@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from controller.config import NmpcConfig
-from controller.model import NU, NX, body_positions, controller_dynamics
+from controller.model import NU, NX, body_positions, controller_dynamics, lagged_xdot
 from controller.path_table import NR
 
 GAMMA, BETA, PHI = 3, 4, 5  # indices of the bounded angles in both controller models' states
@@ -31,11 +31,20 @@ STANDSTILL_SPEED = 0.2  # m/s; below about this speed steering costs extra (path
 POINT_SPEED_WEIGHT = 500.0  # (controlled point's speed - progress rate)^2 (path formulation)
 
 
+LAG_STATES = 3  # gamma_cmd, phi_cmd, v_act: the servo states of a lagged model (config.lags)
+
+
 def dims(config: NmpcConfig) -> tuple[int, int, int]:
     """(state, input, per-node reference) sizes of the configured formulation."""
+    lag = LAG_STATES if config.lagged else 0
     if config.reference == "path":
-        return NX + 1, NU + 1, NR
-    return NX, NU, NX
+        return NX + 1 + lag, NU + 1, NR
+    return NX + lag, NU, NX
+
+
+def lag_index(config: NmpcConfig) -> int:
+    """Where the servo states start in the OCP state (after the progress s, if any)."""
+    return NX + (1 if config.reference == "path" else 0)
 
 
 @dataclass(frozen=True)
@@ -67,6 +76,9 @@ def ocp_arrays(config: NmpcConfig) -> OcpArrays:
         x_lb, x_ub = np.append(x_lb, -np.inf), np.append(x_ub, np.inf)
         u_lb, u_ub = np.append(u_lb, 0.0), np.append(u_ub, config.v_max)
         du_max = np.append(du_max, config.progress_dv_max)
+    if config.lagged:  # the servo states are free
+        free = np.full(LAG_STATES, np.inf)
+        x_lb, x_ub = np.append(x_lb, -free), np.append(x_ub, free)
     return OcpArrays(
         Q=np.asarray(config.Q, dtype=float),
         P=np.asarray(config.P, dtype=float),
@@ -81,13 +93,30 @@ def ocp_arrays(config: NmpcConfig) -> OcpArrays:
 
 def model_function(config: NmpcConfig) -> ca.Function:
     """f(x, u) of the configured controller model (trailer-aware or tractor-only), with
-    ds/dt = v_s appended in the path formulation."""
+    ds/dt = v_s appended in the path formulation and the servo states after that if lagged."""
     f = controller_dynamics(config.vehicle, config.model)
-    if config.reference != "path":
-        return f
-    x, u = ca.SX.sym("x", NX + 1), ca.SX.sym("u", NU + 1)
-    xdot = ca.vertcat(f(x[:NX], u[:NU]), u[NU])
-    return ca.Function("f_path", [x, u], [xdot], ["x", "u"], ["xdot"])
+    if config.reference != "path" and not config.lagged:
+        return f  # the paper's model, as it was
+    nx, nu, _ = dims(config)
+    x, u = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
+    xdot = [vehicle_xdot(config, x, u)]
+    if config.reference == "path":
+        xdot.append(u[NU])
+    if config.lagged:
+        lag = x[lag_index(config) : lag_index(config) + LAG_STATES]
+        xdot.append(lagged_xdot(f, x[:NX], lag, u[:NU], config.lags)[1])
+    name = "f_path" if config.reference == "path" else "f_lagged"
+    return ca.Function(name, [x, u], [ca.vertcat(*xdot)], ["x", "u"], ["xdot"])
+
+
+def vehicle_xdot(config: NmpcConfig, x: ca.SX, u: ca.SX) -> ca.SX:
+    """d/dt of the six vehicle states of an OCP state x under the OCP input u: through the
+    servos if lagged (the vehicle feels what they deliver), else under the command itself."""
+    f = controller_dynamics(config.vehicle, config.model)
+    if not config.lagged:
+        return f(x[:NX], u[:NU])
+    lag = x[lag_index(config) : lag_index(config) + LAG_STATES]
+    return lagged_xdot(f, x[:NX], lag, u[:NU], config.lags)[0]
 
 
 def input_bounds(config: NmpcConfig) -> ca.Function:
@@ -117,7 +146,7 @@ def _point_speed(config: NmpcConfig, x: ca.SX, u: ca.SX, path_yaw: ca.SX) -> ca.
 
     v_s <= cap bounds the progress rate only; while the tractor unwinds at a turn's end the
     trailer runs ahead of its progress, faster than the cap, unless its speed is tied to v_s."""
-    xdot = controller_dynamics(config.vehicle, config.model)(x[:NX], u[:NU])
+    xdot = vehicle_xdot(config, x, u)
     return ca.cos(path_yaw) * xdot[0] + ca.sin(path_yaw) * xdot[1]
 
 
@@ -149,9 +178,14 @@ def stage_cost(config: NmpcConfig) -> ca.Function:
             + config.standstill_steer_weight * calm * ca.dot(omega, omega)
         )
     else:
-        e = x - xr
+        e = _vehicle(config, x) - xr
         cost = ca.dot(a.Q * e, e) + ca.dot(a.R * u, u)
     return ca.Function("l", [x, xr, u], [cost], ["x", "x_ref", "u"], ["l"])
+
+
+def _vehicle(config: NmpcConfig, x: ca.SX) -> ca.SX:
+    """The six vehicle states of an OCP state (the servo states carry no cost)."""
+    return x[:NX] if config.lagged else x
 
 
 def terminal_cost(config: NmpcConfig) -> ca.Function:
@@ -162,7 +196,7 @@ def terminal_cost(config: NmpcConfig) -> ca.Function:
     if config.reference == "path":
         cost = _path_state_cost(config, p, x, xr)
     else:
-        e = x - xr
+        e = _vehicle(config, x) - xr
         cost = ca.dot(p * e, e)
     return ca.Function("V", [x, xr], [cost], ["x", "x_ref"], ["V"])
 

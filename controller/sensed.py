@@ -17,9 +17,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from contract.measurement import Reading
+from controller.config import NmpcConfig
 from controller.delay import WX, WY, CommandHistory, Predictor, predict
 from controller.estimator import Ekf, EstimatorConfig
 from controller.guidance import Command, Guidance
+from controller.model import NX
+from controller.ocp import LAG_STATES
 
 log = logging.getLogger("tractor_sil.sensed")
 
@@ -33,6 +36,8 @@ class SensingConfig:
     # cannot follow a reference that is already moving at full speed while its commands are
     # still in the CAN queue and its speed lags (the command delay plus tau_v, typically).
     clock_delay_s: float = 0.0
+    # The NMPC predicts through the estimator's servo lags (NmpcConfig.lags, see nmpc_config)
+    lag_aware_nmpc: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.estimator, EstimatorConfig):
@@ -45,6 +50,16 @@ class SensingConfig:
             raise ValueError(f"sensing.clock_delay_s must be in [0, 10] s, got {c!r}")
         if not isinstance(self.compensate, bool):
             raise ValueError("sensing.compensate must be true or false")
+        if not isinstance(self.lag_aware_nmpc, bool):
+            raise ValueError("sensing.lag_aware_nmpc must be true or false")
+
+    def nmpc_config(self, nmpc: NmpcConfig) -> NmpcConfig:
+        """The NMPC for this sensing: with the estimator's servo lags in its model if
+        lag_aware_nmpc (the servo states come from the estimate), else as given."""
+        if not self.lag_aware_nmpc:
+            return nmpc
+        lags = self.estimator.lags
+        return nmpc.updated(lags=(lags.tau_gamma, lags.tau_phi, lags.tau_v))
 
 
 @dataclass(frozen=True)
@@ -113,4 +128,5 @@ class SensedGuidance:
             self.guidance.stopping = True  # a diverged estimate is no state to steer by
             return self.guidance.standstill(k, "estimate diverged: controlled stop")
         drift = x[WX : WY + 1] if self.config.estimator.estimate_drift else None
-        return self.guidance.step(x[:6], step, drift=drift)
+        servos = x[NX : NX + LAG_STATES] if self.guidance.config.lagged else None
+        return self.guidance.step(x[:NX], step, drift=drift, servos=servos)

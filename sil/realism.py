@@ -44,6 +44,11 @@ class Realism:
         """When the controller's reference clock starts (the metrics use the same clock)."""
         return self.sensing.clock_delay_s if self.sensing is not None else 0.0
 
+    def nmpc_config(self, nmpc: NmpcConfig) -> NmpcConfig:
+        """The NMPC the robust controller runs (its model through the servo lags, if so
+        configured); today's controller keeps the paper's model."""
+        return self.sensing.nmpc_config(nmpc) if self.sensing is not None else nmpc
+
     def without_hitch_sensor(self) -> Realism:
         """No beta sensor; then d2 is unobservable too (the tractor's motion does not depend on
         the trailer), so the estimator holds it at the controller's value."""

@@ -33,6 +33,7 @@ def run_realistic(
 ) -> tuple[ClosedLoopLog, SensedGuidance | None]:
     """state_delay_steps: without sensing, the true state handed over is this many steps old.
     The log's time is the reference clock's (it starts realism.clock_delay_s after step 0)."""
+    nmpc = realism.nmpc_config(nmpc)
     total = steps or len(reference) + round(STOP_TAIL_S / nmpc.Ts)
     x0 = start_state(nmpc, reference)
     initial = dict(zip(STATE_NAMES, map(float, x0), strict=True))

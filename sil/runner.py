@@ -142,6 +142,7 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
         **({"allow_reverse": True} if config.allow_reverse else {}),
     )
     realism = _realism(config, scenario, nmpc)
+    nmpc = realism.nmpc_config(nmpc)
     if realism.sensing is not None and config.layout != "inline":
         raise RunError("the sensed (robust) controller runs in the inline layout only, for now")
     reference = scenario.reference(nmpc.Ts)
