@@ -4,7 +4,8 @@ Runs the paper-field-realistic profile in one process (sil.realistic_loop pieces
 step, (a) the EKF's receive (checks, prediction, updates) plus the prediction to the instant the
 command takes effect, and (b) the fast solver's solve. Prints medians, p95 and the ratio.
 Budget (issue 9): estimator + prediction <= 0.2 ms per step; the ratio is the machine-independent
-figure.
+figure. Runs twice, same process: the NMPC on the paper's model (lags off) and with the servo
+lags in its model (NmpcConfig.lags, the profile's default); prints the solve-time ratio.
 
     .venv/bin/python benchmarks/realism_cost.py [--steps 300]
 """
@@ -56,11 +57,8 @@ class TimedSensed(SensedGuidance):
         return cmd
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=300)
-    args = parser.parse_args()
-    nmpc = NmpcConfig(solver="fast", reference="time")
+def _run(nmpc: NmpcConfig, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """(estimator + prediction ms, solve ms) per step after the first five."""
     reference = scenario_reference("paper-field", nmpc.Ts)
     realism = realistic(nmpc)
     assert realism.sensing is not None and realism.sensors is not None
@@ -69,15 +67,31 @@ def main() -> None:
     actuators = Actuators(realism.actuators)
     initial = dict(zip(STATE_NAMES, map(float, start_state(nmpc, reference)), strict=True))
     with FmuPlant(None, params=realism.fmu_params, initial=initial) as plant:
-        for k in range(args.steps):
+        for k in range(steps):
             cmd = sensed.step(suite.step(k, plant.state()), k, k * nmpc.Ts)
             plant.set_inputs(*actuators.apply(*(float(v) for v in cmd.u)))
             plant.do_step(nmpc.Ts)
-    est, solve = np.array(sensed.estimate_ms[5:]), np.array(sensed.solve_ms[5:])
-    for name, ms in (("estimator + prediction", est), ("fast NMPC solve", solve)):
-        print(f"{name:24s} median {np.median(ms):.3f} ms  p95 {np.percentile(ms, 95):.3f} ms")
+    return np.array(sensed.estimate_ms[5:]), np.array(sensed.solve_ms[5:])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=300)
+    args = parser.parse_args()
+    paper = NmpcConfig(solver="fast", reference="time")
+    lagged = realistic(paper).nmpc_config(paper)
+    est, solve = _run(paper, args.steps)
+    _, solve_lagged = _run(lagged, args.steps)
+    for name, ms in (
+        ("estimator + prediction", est),
+        ("fast NMPC solve, lags off", solve),
+        (f"fast NMPC solve, lags {lagged.lags}", solve_lagged),
+    ):
+        print(f"{name:36s} median {np.median(ms):.3f} ms  p95 {np.percentile(ms, 95):.3f} ms")
     ratio = np.median(est) / np.median(solve)
     print(f"ratio (median) estimator+prediction / solve: {ratio:.3f}")
+    lag_ratio = np.median(solve_lagged) / np.median(solve)
+    print(f"ratio (median) solve with lags / without: {lag_ratio:.2f} (9 vs 6 states)")
     print(f"budget 0.2 ms per step: {'met' if np.median(est) <= 0.2 else 'NOT met'} (median here)")
     # On a loaded host both slow down alike; the ratio carries over to the idle solve time.
     scaled = ratio * IDLE_FAST_SOLVE_MS

@@ -3,8 +3,9 @@
 In one process (sil.realistic_loop: FMU + valves + sensors + EKF + fast NMPC; no CAN loss), over
 the paper field's first row and first headland turn. Latency: the ECU applies commands K cycles
 late (no lags); "with" predicts to the instant the command takes effect, "without" hands the NMPC
-the estimate as it is. Lags: tau_gamma = tau_phi = tau (no delay); "with" models the lags in the
-EKF and the prediction, "without" does not. Writes a JSON table and docs/figures/realism_sweeps.png.
+the estimate as it is. Lags: tau_gamma = tau_phi = tau (no delay); "nmpc" models the lags in the
+EKF, the prediction and the NMPC's own model (NmpcConfig.lags), "ekf" in the EKF and the
+prediction only, "none" nowhere. Writes a JSON table and docs/figures/realism_sweeps.png.
 
     .venv/bin/python benchmarks/realism_sweeps.py [--steps 340] [--out runs/realism_sweeps.json]
 """
@@ -41,7 +42,10 @@ def _turn_ey(realism: Realism, steps: int) -> float | None:
     return None if value is None else round(value * 100, 2)
 
 
-def _profile(delay_steps: int, tau: float, compensate: bool) -> Realism:
+LAG_VARIANTS = ("nmpc", "ekf", "none")  # where the lags are modelled
+
+
+def _profile(delay_steps: int, tau: float, compensate: bool, lag_nmpc: bool = True) -> Realism:
     base = realistic()
     assert base.sensing is not None
     lags = Lags(tau, tau, 0.0) if compensate else Lags()
@@ -51,6 +55,7 @@ def _profile(delay_steps: int, tau: float, compensate: bool) -> Realism:
         command_delay_s=delay,
         compensate=compensate,
         clock_delay_s=delay,
+        lag_aware_nmpc=lag_nmpc,
     )
     return replace(
         base,
@@ -75,13 +80,27 @@ def main() -> None:
             f"latency {ms:3d} ms: turn e_y with {row[True]} cm, without {row[False]} cm", flush=True
         )
     for tau in LAGS_S:
-        row = {c: _turn_ey(_profile(0, tau, c), args.steps) for c in (True, False)}
-        table["lag_s"][tau] = {"with": row[True], "without": row[False]}
-        print(f"lag {tau:.1f} s: turn e_y with {row[True]} cm, without {row[False]} cm", flush=True)
+        row = {
+            v: _turn_ey(_profile(0, tau, v != "none", v == "nmpc"), args.steps)
+            for v in LAG_VARIANTS
+        }
+        table["lag_s"][tau] = row
+        print(
+            f"lag {tau:.1f} s: turn e_y " + ", ".join(f"{v} {row[v]} cm" for v in row), flush=True
+        )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(table, indent=2) + "\n")
     _plot(table, args.figure)
     print(f"table in {args.out}, figure in {args.figure}")
+
+
+STYLES = {
+    "with": ("o-", "with compensation"),
+    "without": ("s--", "without compensation"),
+    "nmpc": ("o-", "lags in EKF, prediction and NMPC"),
+    "ekf": ("^-.", "lags in EKF and prediction only"),
+    "none": ("s--", "lags modelled nowhere"),
+}
 
 
 def _plot(table: dict, path: Path) -> None:
@@ -93,10 +112,10 @@ def _plot(table: dict, path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, key, unit in ((axes[0], "latency_ms", "latency (ms)"), (axes[1], "lag_s", "tau (s)")):
         xs = [float(x) for x in table[key]]
-        for mode, style in (("with", "o-"), ("without", "s--")):
+        for mode in next(iter(table[key].values())):
             ys = [table[key][x][mode] for x in table[key]]
             ys = [float("nan") if y is None else min(y, 100.0) for y in ys]
-            ax.plot(xs, ys, style, label=f"{mode} compensation")
+            ax.plot(xs, ys, STYLES[mode][0], label=STYLES[mode][1])
         ax.axhline(12.0, color="grey", lw=0.8, ls=":", label="paper band (12 cm)")
         ax.set_xlabel(unit)
         ax.set_ylabel("turn e_y max (cm, capped at 100)")
