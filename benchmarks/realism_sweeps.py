@@ -55,7 +55,7 @@ def _profile(delay_steps: int, tau: float, compensate: bool, lag_nmpc: bool = Tr
         command_delay_s=delay,
         compensate=compensate,
         clock_delay_s=delay,
-        lag_aware_nmpc=lag_nmpc,
+        nmpc_lags="all" if lag_nmpc else "none",
     )
     return replace(
         base,

@@ -25,6 +25,7 @@ from controller.model import NX
 from controller.ocp import LAG_STATES
 
 log = logging.getLogger("tractor_sil.sensed")
+NMPC_LAGS = ("all", "steering", "none")
 
 
 @dataclass(frozen=True)
@@ -36,8 +37,10 @@ class SensingConfig:
     # cannot follow a reference that is already moving at full speed while its commands are
     # still in the CAN queue and its speed lags (the command delay plus tau_v, typically).
     clock_delay_s: float = 0.0
-    # The NMPC predicts through the estimator's servo lags (NmpcConfig.lags, see nmpc_config)
-    lag_aware_nmpc: bool = True
+    # Which of the estimator's servo lags the NMPC's own model has (NmpcConfig.lags): "all",
+    # "steering" (tau_gamma, tau_phi: the ones that destabilise; the speed lag is left to
+    # clock_delay_s) or "none" (the paper's model). See nmpc_config.
+    nmpc_lags: str = "steering"
 
     def __post_init__(self) -> None:
         if not isinstance(self.estimator, EstimatorConfig):
@@ -50,16 +53,19 @@ class SensingConfig:
             raise ValueError(f"sensing.clock_delay_s must be in [0, 10] s, got {c!r}")
         if not isinstance(self.compensate, bool):
             raise ValueError("sensing.compensate must be true or false")
-        if not isinstance(self.lag_aware_nmpc, bool):
-            raise ValueError("sensing.lag_aware_nmpc must be true or false")
+        if self.nmpc_lags not in NMPC_LAGS:
+            raise ValueError(
+                f"sensing.nmpc_lags must be one of {NMPC_LAGS}, got {self.nmpc_lags!r}"
+            )
 
     def nmpc_config(self, nmpc: NmpcConfig) -> NmpcConfig:
-        """The NMPC for this sensing: with the estimator's servo lags in its model if
-        lag_aware_nmpc (the servo states come from the estimate), else as given."""
-        if not self.lag_aware_nmpc:
+        """The NMPC for this sensing: the estimator's servo lags (those nmpc_lags names) in its
+        model, the servo states from the estimate; "none": as given."""
+        if self.nmpc_lags == "none":
             return nmpc
         lags = self.estimator.lags
-        return nmpc.updated(lags=(lags.tau_gamma, lags.tau_phi, lags.tau_v))
+        tau_v = lags.tau_v if self.nmpc_lags == "all" else 0.0
+        return nmpc.updated(lags=(lags.tau_gamma, lags.tau_phi, tau_v))
 
 
 @dataclass(frozen=True)

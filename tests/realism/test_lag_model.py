@@ -12,12 +12,15 @@ import numpy as np
 import pytest
 
 from controller.config import NmpcConfig
+from controller.delay import Lags
+from controller.estimator import EstimatorConfig
 from controller.fast import FastOptions, FastSolver
 from controller.fast_stage import rk4
 from controller.guidance import Guidance
 from controller.model import STATE_NAMES, controller_dynamics
 from controller.ocp import dims, model_function
 from controller.reference import scenario_reference
+from controller.sensed import NMPC_LAGS, SensingConfig
 from sil.fmu_plant import FmuPlant
 
 STEPS = 60  # 6 s: enough for the paper model's oscillation to grow
@@ -103,6 +106,13 @@ def test_lag_aware_nmpc_keeps_a_half_second_steering_lag_stable() -> None:
     assert paper_last > max(5 * last, 0.02), "the paper's model should not settle this lag"
 
 
+def test_the_sensed_controller_configures_the_lags_it_is_told() -> None:
+    estimator = EstimatorConfig(lags=Lags(0.2, 0.3, 0.4))
+    nmpc = NmpcConfig()
+    lags = {m: SensingConfig(estimator, nmpc_lags=m).nmpc_config(nmpc).lags for m in NMPC_LAGS}
+    assert lags == {"all": (0.2, 0.3, 0.4), "steering": (0.2, 0.3, 0.0), "none": (0.0, 0.0, 0.0)}
+
+
 def test_bad_lags_and_servo_states_are_refused() -> None:
     for lags in [(0.2, 0.2), (-0.1, 0.0, 0.0), (math.nan, 0.0, 0.0), (0.0, 0.0, 9.0)]:
         with pytest.raises(ValueError, match=r"NmpcConfig\.lags"):
@@ -112,6 +122,8 @@ def test_bad_lags_and_servo_states_are_refused() -> None:
     guidance = Guidance(nmpc, reference, FastSolver(nmpc, FastOptions(jit=False)))
     with pytest.raises(ValueError, match="servos"):
         guidance.step(reference.states()[0], 0, servos=np.array([0.0, math.inf, 0.0]))
+    with pytest.raises(ValueError, match="nmpc_lags"):
+        SensingConfig(nmpc_lags="speed")
     cmd = guidance.step(reference.states()[0], 0)  # without: the servos settled
     assert cmd.solve_ok and cmd.x_plan.shape == (nmpc.N + 1, 6)
     assert np.all(np.isfinite(cmd.u))
