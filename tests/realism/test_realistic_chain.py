@@ -77,10 +77,11 @@ def test_the_standalone_commands_refuse_realistic_scenarios(
 @pytest.mark.sweep
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 9 open: through the chain e_x settled 16.72 cm at the FIRST turn (d2 is "
-    "learned in it, unobservable on the straight before: 11.34 cm in the later turns); no hitch "
-    "sensor: mid-row 1.02 cm, e_x 16.16 cm (d2 unobservable). Strict: meeting the bands turns "
-    "this into a failure to remove the mark",
+    reason="issue 9 open: through the chain (steering lags in the NMPC's model) e_x settled "
+    "17.14 cm at the FIRST turn (d2 unobservable on the first row: 6.5 cm along-track bias, plus "
+    "the paper NMPC's own turn-entry dip; 11.61 cm in the later turns); no hitch sensor: mid-row "
+    "0.66 cm, e_x 16.67 cm (d2 unobservable for good). Strict: meeting the bands turns this into "
+    "a failure to remove the mark",
 )
 @pytest.mark.parametrize("scenario", ["paper-field-realistic", "paper-field-realistic-no-hitch"])
 def test_full_field_realistic_within_the_paper_bands(scenario: str, tmp_path: Path) -> None:
