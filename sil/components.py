@@ -49,7 +49,9 @@ class ComponentSpec:
     bus: BusConfig
     ports: dict[str, int]
     wrap_gateway_bus: BusWrapper | None = None  # inline only: e.g. a fault-injecting bus
-    sensing: SensingConfig | None = None  # inline only: the controller steers by measurements
+    sensing: SensingConfig | None = None  # the controller steers by measurements (processes:
+    # the child derives the same from the scenario, see realistic)
+    realistic: bool = False  # the scenario has realistic sensors (processes: --robust on/off)
     credentials: RunCredentials | None = None  # per-run Zenoh user/password of each component
     reference: np.ndarray | None = None  # inline: the scenario's state references
 
@@ -158,6 +160,7 @@ class Components:
             *("--scenario", s.scenario, "--horizon", str(s.horizon)),
             *("--reference", s.nmpc.reference, "--v-max", repr(s.nmpc.v_max)),
             *(("--allow-reverse",) if s.nmpc.allow_reverse else ()),
+            *(("--robust", "on" if s.sensing is not None else "off") if s.realistic else ()),
         ]
 
     def _gateway_argv(self) -> list[str]:

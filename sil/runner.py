@@ -32,7 +32,8 @@ from contract.zenoh_session import config_from
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
 from controller.reference import ReferencePath
-from gateway.bus import BusConfig
+from gateway.bus import BusConfig, open_bus
+from gateway.codec import CanCodec
 from gateway.ecu_rules import EcuRulesConfig
 from scenario import ScenarioError
 from sil.closed_loop import ClosedLoopLog, default_steps, start_state, write_outputs
@@ -143,8 +144,10 @@ def run_sil(config: RunConfig, hooks: RunHooks | None = None) -> RunResult:
     )
     realism = _realism(config, scenario, nmpc)
     nmpc = realism.nmpc_config(nmpc)
-    if realism.sensing is not None and config.layout != "inline":
-        raise RunError("the sensed (robust) controller runs in the inline layout only, for now")
+    if realism.sensing is not None and config.layout == "external":
+        raise RunError("the sensed (robust) controller runs in the inline or processes layout")
+    if config.realism is not None and config.layout == "processes":  # the child cannot get it
+        raise RunError("a realism given in code runs in the inline layout; processes: a scenario's")
     reference = scenario.reference(nmpc.Ts)
     steps = (
         config.steps if config.steps is not None else default_steps(nmpc, reference, config.stops)
@@ -277,6 +280,7 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
             credentials=credentials,
             reference=reference.states(),
             sensing=realism.sensing,
+            realistic=scenario.realistic,
         )
         components = Components(spec)
         stack.callback(components.close)
@@ -389,11 +393,29 @@ def _plant(
         sensors=realism.sensors,
         actuators=realism.actuators,
     )
-    node = PlantNode(node_config, fmu=fmu_file)
+    ecu_bus = _ecu_bus_with_loss(config, bus, realism)
+    try:
+        node = PlantNode(node_config, fmu=fmu_file, bus=ecu_bus)
+    except BaseException:
+        if ecu_bus is not None:
+            ecu_bus.shutdown()
+        raise
     try:
         yield node
     finally:
         node.close()
+        if ecu_bus is not None:
+            ecu_bus.shutdown()
+
+
+def _ecu_bus_with_loss(config: RunConfig, bus: BusConfig, realism: Realism) -> can.BusABC | None:
+    """processes layout: the gateway is a child process, so the profile's frame loss goes on the
+    ECU's side of the bus (the same frames, both directions); else None (the node opens its own)."""
+    if config.layout != "processes" or realism.can_loss == 0:
+        return None
+    p = realism.can_loss
+    raw = open_bus(bus, [CanCodec().cmd.frame_id])
+    return FaultyBus(raw, drop_p=p, drop_rx_p=p, seed=7)
 
 
 def _gateway_bus_wrapper(hooks: RunHooks, realism: Realism) -> BusWrapper | None:

@@ -12,6 +12,7 @@ from contract import ContractError
 from contract.zenoh_session import open_session
 from controller.config import CONTROLLER_MODELS, REFERENCES, SOLVERS, NmpcConfig
 from controller.reference import SCENARIOS, scenario_reference
+from controller.sensed import SensingConfig
 from controller.service import NmpcService
 from scenario import ScenarioError
 from sil.commands.common import (
@@ -24,6 +25,7 @@ from sil.commands.common import (
     wait_for_interrupt,
     zenoh_config_text,
 )
+from sil.realism import realism_for
 
 DEFAULT_PORT = 7448
 
@@ -37,48 +39,65 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--reference", choices=REFERENCES, help="NMPC formulation override")
     parser.add_argument("--v-max", type=float, help="NMPC speed bound override (m/s)")
     parser.add_argument("--allow-reverse", action="store_true")
+    parser.add_argument(
+        "--robust",
+        choices=("on", "off"),
+        help="realistic scenarios: steer by plant/measurement through the EKF (default on) or "
+        "by the true plant/state (off)",
+    )
     parser.add_argument("-v", "--verbose", action="store_true")
     add_zenoh_arguments(parser, default_listen=DEFAULT_PORT, user="controller")
     parser.set_defaults(func=run)
 
 
-def _scenario(args: argparse.Namespace) -> tuple[str, NmpcConfig, np.ndarray]:
-    """Name, NMPC options and state references. The controller's own paper-field (the same
-    path bit for bit, tests/scenario) needs no scenario file: the service starts sooner."""
-    if args.scenario in SCENARIOS:
+def _scenario(
+    args: argparse.Namespace,
+) -> tuple[str, NmpcConfig, np.ndarray, SensingConfig | None]:
+    """Name, NMPC options, state references and the sensed controller (None: steer by the true
+    state). The controller's own paper-field (the same path bit for bit, tests/scenario) needs
+    no scenario file: the service starts sooner."""
+    if args.scenario in SCENARIOS and args.robust is None:
         config = NmpcConfig(
             model=args.controller or "trailer",
             solver=args.solver or "fast",
             N=args.horizon if args.horizon is not None else 60,
             reference="time",  # what scenario/builtin/paper-field.toml states: the paper's
         )
-        return args.scenario, config, scenario_reference(args.scenario, config.Ts).states()
+        return args.scenario, config, scenario_reference(args.scenario, config.Ts).states(), None
     scenario = load_scenario_arg(args)
-    if scenario.realistic:  # this service would steer by the true state, not by the sensors
+    if args.robust is not None and not scenario.realistic:
         raise ValueError(
-            f"{scenario.label} has realistic sensors: the sensed controller runs inside "
-            "`tractor-sil run` (inline layout) only, for now"
+            f"--robust needs a realistic scenario ([sensors] model), not {scenario.label}"
         )
     config = scenario.nmpc_config(model=args.controller, solver=args.solver, N=args.horizon)
-    return scenario.label, config, scenario.reference(config.Ts).states()
+    sensing = None
+    if scenario.realistic and args.robust != "off":  # as `run` does: the profile's EKF and lags
+        sensing = realism_for(scenario, config).sensing
+    return scenario.label, config, scenario.reference(config.Ts).states(), sensing
 
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     try:
-        label, config, reference = _scenario(args)
+        label, config, reference, sensing = _scenario(args)
         config = config.updated(
             **({} if args.reference is None else {"reference": args.reference}),
             **({} if args.v_max is None else {"v_max": args.v_max}),
             **({"allow_reverse": True} if args.allow_reverse else {}),
         )
+        config = sensing.nmpc_config(config) if sensing is not None else config
         session = open_session(zenoh_config_text(args), allow_remote=args.allow_remote)
     except (ScenarioError, ContractError, ValueError, zenoh.ZError) as exc:  # ZError: busy port
         print(f"tractor-sil controller: {one_line(exc)}", file=sys.stderr)
         return 2
     try:
         service = NmpcService(
-            session, config, keys=key_space(args), scenario=label, reference=reference
+            session,
+            config,
+            keys=key_space(args),
+            scenario=label,
+            reference=reference,
+            sensing=sensing,
         )
         with service as svc:
             announce = f"controller: serving {key_space(args).root} (Ctrl-C to stop)"

@@ -52,7 +52,7 @@ def test_estimation_errors_and_rejections_are_in_metrics(short_run: tuple[dict, 
     [
         ["run", "--robust", "on"],  # needs a realistic scenario
         ["run", "--scenario", "paper-field-realistic", "--latency-steps", "1"],
-        ["run", "--scenario", "paper-field-realistic", "--layout", "processes"],
+        ["run", "--scenario", "paper-field-realistic", "--noise", "0.02", "0.005"],
     ],
 )
 def test_refused_combinations_exit_2_and_write_nothing(argv: list[str], tmp_path: Path) -> None:
@@ -60,17 +60,38 @@ def test_refused_combinations_exit_2_and_write_nothing(argv: list[str], tmp_path
     assert not (tmp_path / "r").exists()
 
 
-@pytest.mark.parametrize("command", ["controller", "plant"])
-def test_the_standalone_commands_refuse_realistic_scenarios(
-    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+def test_the_plant_command_refuses_realistic_scenarios(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Neither would carry the sensors and the EKF: refused, not run silently ideal."""
-    argv = [command, "--scenario", "paper-field-realistic"]
-    if command == "plant":
-        argv += ["--out", str(tmp_path / "r"), "--no-progress"]
-    assert main(argv) == 2
-    assert "inline layout" in capsys.readouterr().err
+    """It would not carry the sensors: refused, not run silently ideal."""
+    argv = ["plant", "--scenario", "paper-field-realistic", "--out", str(tmp_path / "r")]
+    assert main([*argv, "--no-progress"]) == 2
+    assert "inline or processes layout" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_the_controller_command_refuses_robust_on_an_ideal_scenario(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["controller", "--scenario", "curved-track", "--robust", "on"]) == 2
+    assert "--robust needs a realistic scenario" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.sweep
+def test_the_sensed_controller_runs_as_a_child_process(tmp_path: Path) -> None:
+    """processes layout: `tractor-sil controller --robust on` steers by plant/measurement."""
+    config = RunConfig(
+        out=tmp_path / "r",
+        scenario="paper-field-realistic",
+        layout="processes",
+        steps=60,
+        progress=False,
+    )
+    metrics = run_sil(config).metrics
+    assert metrics["exit"]["reason"] == "completed" and metrics["exit"]["ecu_state"] == "engaged"
+    assert metrics["estimation"]["samples"] >= 50  # the child's nmpc/estimate, one per step
+    assert metrics["tracking"]["world"]["ey_straight_mid_max"] < 0.01
 
 
 @pytest.mark.slow
