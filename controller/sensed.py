@@ -17,11 +17,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from contract.measurement import Reading
+from controller.config import NmpcConfig
 from controller.delay import WX, WY, CommandHistory, Predictor, predict
 from controller.estimator import Ekf, EstimatorConfig
 from controller.guidance import Command, Guidance
+from controller.model import NX
+from controller.ocp import LAG_STATES
 
 log = logging.getLogger("tractor_sil.sensed")
+NMPC_LAGS = ("all", "steering", "none")
 
 
 @dataclass(frozen=True)
@@ -33,6 +37,10 @@ class SensingConfig:
     # cannot follow a reference that is already moving at full speed while its commands are
     # still in the CAN queue and its speed lags (the command delay plus tau_v, typically).
     clock_delay_s: float = 0.0
+    # Which of the estimator's servo lags the NMPC's own model has (NmpcConfig.lags): "all",
+    # "steering" (tau_gamma, tau_phi: the ones that destabilise; the speed lag is left to
+    # clock_delay_s) or "none" (the paper's model). See nmpc_config.
+    nmpc_lags: str = "steering"
 
     def __post_init__(self) -> None:
         if not isinstance(self.estimator, EstimatorConfig):
@@ -45,6 +53,19 @@ class SensingConfig:
             raise ValueError(f"sensing.clock_delay_s must be in [0, 10] s, got {c!r}")
         if not isinstance(self.compensate, bool):
             raise ValueError("sensing.compensate must be true or false")
+        if self.nmpc_lags not in NMPC_LAGS:
+            raise ValueError(
+                f"sensing.nmpc_lags must be one of {NMPC_LAGS}, got {self.nmpc_lags!r}"
+            )
+
+    def nmpc_config(self, nmpc: NmpcConfig) -> NmpcConfig:
+        """The NMPC for this sensing: the estimator's servo lags (those nmpc_lags names) in its
+        model, the servo states from the estimate; "none": as given."""
+        if self.nmpc_lags == "none":
+            return nmpc
+        lags = self.estimator.lags
+        tau_v = lags.tau_v if self.nmpc_lags == "all" else 0.0
+        return nmpc.updated(lags=(lags.tau_gamma, lags.tau_phi, tau_v))
 
 
 @dataclass(frozen=True)
@@ -113,4 +134,5 @@ class SensedGuidance:
             self.guidance.stopping = True  # a diverged estimate is no state to steer by
             return self.guidance.standstill(k, "estimate diverged: controlled stop")
         drift = x[WX : WY + 1] if self.config.estimator.estimate_drift else None
-        return self.guidance.step(x[:6], step, drift=drift)
+        servos = x[NX : NX + LAG_STATES] if self.guidance.config.lagged else None
+        return self.guidance.step(x[:NX], step, drift=drift, servos=servos)
