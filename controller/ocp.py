@@ -6,7 +6,8 @@ Two formulations (NmpcConfig.reference):
 - "path" (model-predictive contouring): the state gains the progress s along the path, the input
   its rate v_s. Each node gets the path linearised at a guessed progress s_bar (point, yaw,
   curvature, speed cap; controller/path_table.py); the cost penalises the contouring (lateral) and
-  lag (along-path) errors of the controlled point, the yaw error, the angles, and v_s against the
+  lag (along-path) errors of the controlled point, the yaw error, the angles (their weights
+  fading with the path's curvature: a curve needs them), and v_s against the
   planned speed at s, which is also its upper bound: speed by position, never by the clock.
 Both: bounds on gamma, beta and phi for nodes 1..N (node 0 is the measurement), input bounds
 (v_f >= 0 unless reversing is allowed) and per-step rate limits with Δu_0 against the last
@@ -33,6 +34,13 @@ POINT_SPEED_WEIGHT = 500.0  # (controlled point's speed - progress rate)^2 (path
 # bound was weakly active at every node of a row (zero slack, zero multiplier), a degenerate QP
 # on which HPIPM needed twice the time formulation's iterations (10 against 5)
 CAP_MARGIN = 0.02
+# 1/m; the angle weights fade as 1 / (1 + (kappa / this)^2) with the path's curvature at s_bar.
+# The angles are weighted against straight (0), but a curve needs them: the trailer axle on
+# R = 2.3 m (narrow-rows' bulbs, the feasible minimum) needs beta 40 deg and at best gamma 20,
+# phi 21.5 deg: 26.7 per node at full weight, above the 21 that standing costs (the speed
+# deficit at v_turn 1 m/s), so standing at a bulb's entry was the optimum (IPOPT's too).
+# Rows (kappa = 0) keep the paper's weights; the paper field's R = 5 m turns keep half.
+ANGLE_FADE_CURVATURE = 0.2
 
 
 LAG_STATES = 3  # gamma_cmd, phi_cmd, v_act: the servo states of a lagged model (config.lags)
@@ -158,11 +166,12 @@ def _point_speed(config: NmpcConfig, x: ca.SX, u: ca.SX, path_yaw: ca.SX) -> ca.
 def _path_state_cost(config: NmpcConfig, weights: np.ndarray, x: ca.SX, r: ca.SX) -> ca.SX:
     e = _path_errors(x, r)
     angles = x[GAMMA : PHI + 1]
+    fade = 1.0 / (1.0 + (r[3] / ANGLE_FADE_CURVATURE) ** 2)  # r[3]: the path's curvature
     return (
         config.contour_weight * e[0] ** 2
         + config.lag_weight * e[1] ** 2
         + weights[2] * e[2] ** 2
-        + ca.dot(weights[GAMMA : PHI + 1] * angles, angles)
+        + fade * ca.dot(weights[GAMMA : PHI + 1] * angles, angles)
     )
 
 
