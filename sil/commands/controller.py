@@ -77,9 +77,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"tractor-sil controller: {one_line(exc)}", file=sys.stderr)
         return 2
     try:
-        service = NmpcService(
-            session, config, keys=key_space(args), scenario=label, reference=reference
-        )
+        try:
+            service = NmpcService(
+                session, config, keys=key_space(args), scenario=label, reference=reference
+            )
+        except RuntimeError as exc:  # e.g. no C compiler for the fast solver: a failure, not input
+            print(
+                f"tractor-sil controller: cannot build the NMPC: {one_line(exc)}", file=sys.stderr
+            )
+            return 1
         with service as svc:
             announce = f"controller: serving {key_space(args).root} (Ctrl-C to stop)"
             wait_for_interrupt(svc.failed, announce)
