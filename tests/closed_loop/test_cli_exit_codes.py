@@ -156,7 +156,7 @@ def test_plant_refuses_bad_options_with_exit_2(
 
 
 def test_controller_serves_until_sigterm_and_exits_0() -> None:
-    cmd = [sys.executable, "-m", "sil.cli", "controller", "--solver", "fast", "--horizon", "10"]
+    cmd = [sys.executable, "-m", "sil.cli", "controller", "--solver", "baseline", "--horizon", "10"]
     proc = subprocess.Popen(
         [*cmd, "--listen", str(free_loopback_ports(1)[0])],
         stderr=subprocess.PIPE,
