@@ -178,3 +178,48 @@ def test_an_in_range_command_is_not_flagged_as_clamped() -> None:
     values, clamped = CODEC.clamp_command((1.0, 0.1, -0.2))
     assert values == (1.0, 0.1, -0.2) and clamped == ()
     assert CODEC.encode(GuidanceCommand(0.1, True)).clamped == ()
+
+
+def test_a_command_carries_the_profile_2_crc_over_its_bytes_the_4_token_bytes_and_the_id() -> None:
+    for token in (1, 0x00ABCDEF, TOKEN_MAX):
+        cmd = ArticulatedCmd("engaged", 1.0, 0.0, 0.0, counter=2, session=token)
+        data = bytes(CODEC.encode(cmd).message.data)
+        expected = profile2_crc(data + token.to_bytes(4, "little"), CODEC.data_id(CODEC.cmd))
+        assert data[0] == expected, token
+    off = bytes(CODEC.encode(ArticulatedCmd("off", 0.0, 0.0, 0.0)).message.data)
+    assert off[0] == profile2_crc(off, CODEC.data_id(CODEC.cmd))  # no session: no token bytes
+
+
+def test_the_gateway_and_ecu_frame_ids() -> None:
+    ids = (CODEC.cmd, CODEC.gsc, CODEC.mssc, CODEC.heartbeat)
+    assert CODEC.gateway_ids == tuple(m.frame_id for m in ids)
+    assert CODEC.ecu_ids == (CODEC.state.frame_id, CODEC.session.frame_id)
+
+
+@pytest.mark.parametrize("u", [(1.0, 0.0), (1.0, 0.0, 0.0, 9.0)])
+def test_a_command_of_other_than_3_values_is_refused(u: tuple) -> None:
+    with pytest.raises(ValueError):
+        CODEC.clamp_command(u)
+
+
+@pytest.mark.parametrize("counter", [True, "3", 1.0])
+def test_an_alive_counter_that_is_not_an_integer_is_refused(counter: object) -> None:
+    with pytest.raises(CodecError, match="alive counter must be an integer"):
+        CODEC.encode(ArticulatedCmd("off", 0.0, 0.0, 0.0, counter=counter))
+
+
+def test_an_fd_frame_or_a_dlc_above_8_is_not_a_classic_frame_even_with_8_bytes() -> None:
+    good = CODEC.encode(ArticulatedCmd("off", 0.0, 0.0, 0.0)).message
+    data = bytes(good.data)
+    fd = can.Message(arbitration_id=good.arbitration_id, data=data, is_fd=True)
+    long_dlc = can.Message(arbitration_id=good.arbitration_id, data=data, dlc=9)
+    for msg in (fd, long_dlc):
+        got = CODEC.decode(msg)
+        assert got.kind == "bad_frame" and "classic 8-byte" in got.reason, msg
+
+
+def test_the_largest_valid_iso_raw_values_decode() -> None:
+    gsc = CODEC.decode(_raw_frame(CODEC.gsc, {"Curvature": 0xFAFF, "CurvatureCommandStatus": 0}))
+    assert gsc == GuidanceCommand(curvature=-8.03175, intended_to_steer=False)
+    raw = {"SpeedSetpoint": 0xFAFF, "SpeedLimit": 0xFAFF, "Direction": 1}
+    assert CODEC.decode(_raw_frame(CODEC.mssc, raw)) == SpeedCommand(64.255, 64.255, "forward")
