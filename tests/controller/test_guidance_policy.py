@@ -21,7 +21,7 @@ from controller.model import NX
 from controller.reference import paper_field
 from controller.solver_api import SolveResult
 
-CFG = NmpcConfig(max_failures=3, reference="time")
+CFG = NmpcConfig(N=15, max_failures=3, reference="time")  # short: ~0.1 s a solve
 REF = paper_field()
 
 
