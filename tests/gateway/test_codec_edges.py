@@ -223,3 +223,12 @@ def test_the_largest_valid_iso_raw_values_decode() -> None:
     assert gsc == GuidanceCommand(curvature=-8.03175, intended_to_steer=False)
     raw = {"SpeedSetpoint": 0xFAFF, "SpeedLimit": 0xFAFF, "Direction": 1}
     assert CODEC.decode(_raw_frame(CODEC.mssc, raw)) == SpeedCommand(64.255, 64.255, "forward")
+
+
+class _NotAFrame:
+    arbitration_id = "0x0CFF101C"  # a string where python-can has an int
+
+
+def test_a_message_like_object_without_an_integer_id_is_rejected_with_id_minus_1() -> None:
+    got = CODEC.decode(_NotAFrame())
+    assert got.arbitration_id == -1 and got.kind == "bad_frame"

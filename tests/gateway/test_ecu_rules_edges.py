@@ -170,3 +170,19 @@ def test_a_reversal_while_ramping_is_a_rise_from_the_applied_speed() -> None:
     s.send("engaged", -0.3)
     after = rules.update(s.t).v_f
     assert after == pytest.approx(before - EcuRulesConfig().v_f_accel * TS)
+
+
+def test_random_tokens_are_not_all_odd_or_all_even() -> None:
+    tokens = [EcuRules().session_token for _ in range(64)]
+    assert {t % 2 for t in tokens} == {0, 1}  # one parity in 64 draws: probability 2^-63
+
+
+def test_once_the_command_falls_the_re_engage_ramp_is_over_and_a_rise_is_followed() -> None:
+    rules, s = _reengaged(1.5)
+    rules.update(s.t)
+    s.send("engaged", 1.5)
+    assert 0 < rules.update(s.t).v_f < 1.0  # ramping
+    s.send("engaged", 0.0)
+    assert rules.update(s.t).v_f == 0.0  # the ramp ends: the command is reached
+    s.send("engaged", 1.2)
+    assert rules.update(s.t).v_f == 1.2  # a later rise is the command's own: no ramp
