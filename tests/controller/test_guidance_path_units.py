@@ -20,8 +20,11 @@ from controller.guidance import (
     BETA_MARGIN,
     MODE_NMPC,
     MODE_STOP,
+    POSITION_LIMIT,
     STALL_S,
+    YAW_LIMIT,
     Guidance,
+    validate_plant_state,
 )
 from controller.model import NU, NX
 from controller.ocp import reference_window
@@ -333,7 +336,7 @@ def test_drift_shifts_the_time_window_and_is_only_warned_about_on_the_path(
     with caplog.at_level(logging.WARNING, logger="controller.guidance"):
         g.step(_plant(), 0, drift=np.zeros(2))  # no drift: nothing to say
         assert not caplog.records
-        g.step(_plant(x=0.05), 1, drift=drift)
+        g.step(_plant(x=0.05), 1, drift=-drift)  # any non-zero drift, either sign
         g.step(_plant(x=0.1), 2, drift=drift)
     assert [r.getMessage() for r in caplog.records] == [
         "guidance: drift compensation applies to the time formulation only"
@@ -370,3 +373,14 @@ def test_reset_forgets_progress_the_lead_in_and_the_stall(solver: BaselineSolver
     assert g.progress is None and g.approach_m == 0.0 and g.path is g._field_path
     g.step(_plant(x=0.0), 0)
     assert g.approach_m == 0.0 and g.progress == pytest.approx(0.0, abs=1e-9)
+
+
+def test_positions_and_yaw_up_to_their_limits_are_accepted_beyond_them_refused() -> None:
+    for x, y, theta in ((POSITION_LIMIT, -POSITION_LIMIT, YAW_LIMIT), (0.0, 0.0, -YAW_LIMIT)):
+        validate_plant_state(_plant(x=x, y=y, theta=theta))
+    beyond = POSITION_LIMIT * (1 + 1e-12)
+    for x, y in ((beyond, 0.0), (0.0, -beyond)):
+        with pytest.raises(ValueError, match=r"plant position .* beyond ±100000 m"):
+            validate_plant_state(_plant(x=x, y=y))
+    with pytest.raises(ValueError, match=r"plant theta_r = 1000.5 rad beyond ±1000 rad"):
+        validate_plant_state(_plant(theta=1000.5, gamma=0.25))

@@ -5,10 +5,13 @@ inputs that are not frames at all."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import can
+import cantools
 import pytest
 
-from gateway.codec import CanCodec, CodecError
+from gateway.codec import DEFAULT_DBC, CanCodec, CodecError
 from gateway.e2e import profile2_crc
 from gateway.frames import (
     NO_SESSION,
@@ -213,7 +216,8 @@ def test_an_fd_frame_or_a_dlc_above_8_is_not_a_classic_frame_even_with_8_bytes()
     data = bytes(good.data)
     fd = can.Message(arbitration_id=good.arbitration_id, data=data, is_fd=True)
     long_dlc = can.Message(arbitration_id=good.arbitration_id, data=data, dlc=9)
-    for msg in (fd, long_dlc):
+    short_dlc = can.Message(arbitration_id=good.arbitration_id, data=data, dlc=7)
+    for msg in (fd, long_dlc, short_dlc):
         got = CODEC.decode(msg)
         assert got.kind == "bad_frame" and "classic 8-byte" in got.reason, msg
 
@@ -232,3 +236,12 @@ class _NotAFrame:
 def test_a_message_like_object_without_an_integer_id_is_rejected_with_id_minus_1() -> None:
     got = CODEC.decode(_NotAFrame())
     assert got.arbitration_id == -1 and got.kind == "bad_frame"
+
+
+def test_a_dbc_with_overlapping_signals_is_refused(tmp_path: Path) -> None:
+    text = DEFAULT_DBC.read_text()
+    assert " SG_ Mode : 12|2@1+" in text
+    broken = tmp_path / "overlap.dbc"
+    broken.write_text(text.replace(" SG_ Mode : 12|2@1+", " SG_ Mode : 10|2@1+"))  # on the counter
+    with pytest.raises(cantools.database.errors.Error):
+        CanCodec(broken)
