@@ -337,7 +337,8 @@ def test_drift_shifts_the_time_window_and_is_only_warned_about_on_the_path(
         g.step(_plant(), 0, drift=np.zeros(2))  # no drift: nothing to say
         assert not caplog.records
         g.step(_plant(x=0.05), 1, drift=-np.abs(drift))  # any non-zero drift, negative too
-        g.step(_plant(x=0.1), 2, drift=drift)
+        assert len(caplog.records) == 1
+        g.step(_plant(x=0.1), 2, drift=drift)  # said once
     assert [r.getMessage() for r in caplog.records] == [
         "guidance: drift compensation applies to the time formulation only"
     ]
