@@ -186,3 +186,55 @@ def test_once_the_command_falls_the_re_engage_ramp_is_over_and_a_rise_is_followe
     assert rules.update(s.t).v_f == 0.0  # the ramp ends: the command is reached
     s.send("engaged", 1.2)
     assert rules.update(s.t).v_f == 1.2  # a later rise is the command's own: no ramp
+
+
+def test_the_config_and_the_output_are_frozen() -> None:
+    config = EcuRulesConfig()
+    with pytest.raises(AttributeError):
+        config.timeout_s = 1.0  # type: ignore[misc]
+    output = EcuRules(config).update(0.0)
+    with pytest.raises(AttributeError):
+        output.v_f = 1.0  # type: ignore[misc]
+
+
+def test_random_tokens_reach_the_upper_half_of_the_range() -> None:
+    tokens = [EcuRules().session_token for _ in range(64)]
+    assert max(tokens) > 2**31  # all 64 in the lower half: probability 2^-64
+
+
+def test_an_off_with_a_stop_reason_while_off_changes_no_exit_code() -> None:
+    """Only a disengage (engaged, or armed) reports the gateway's stop reason."""
+    rules = EcuRules()
+    s = Stream(rules)
+    for reason in ("command_timeout", "controller_lost"):
+        frame = ArticulatedCmd("off", 0.0, 0.0, 0.0, reason, counter=s.counter % 16)
+        rules.on_frame(s.t, frame)
+        s.counter, s.t = s.counter + 1, s.t + TS
+        assert (rules.state, rules.exit_code) == ("off", "none"), reason
+
+
+def test_engaged_frames_inside_the_armed_dwell_are_not_applied() -> None:
+    rules = EcuRules(EcuRulesConfig(min_armed_s=0.12))
+    s = Stream(rules)
+    s.engage(1.5)  # engaged 50 ms after armed: too early
+    s.send("engaged", 1.5)  # 100 ms: still too early
+    assert rules.state == "armed" and rules.counts.applied == 0
+    assert rules.update(s.t).v_f == 0.0
+    s.send("engaged", 1.5)
+    assert rules.state == "engaged" and rules.counts.applied == 1
+
+
+def test_a_re_engage_commanding_standstill_at_rest_stays_at_rest() -> None:
+    rules, s = _reengaged(0.0)
+    for _ in range(3):
+        assert rules.update(s.t).v_f == 0.0
+        s.send("engaged", 0.0)
+
+
+def test_a_smaller_command_of_the_same_sign_while_ramping_is_followed_at_once() -> None:
+    rules, s = _reengaged(1.5)
+    rules.update(s.t)
+    s.send("engaged", 1.5)
+    assert 0.1 < rules.update(s.t).v_f < 1.0  # ramping
+    s.send("engaged", 0.05)
+    assert rules.update(s.t).v_f == 0.05
