@@ -385,3 +385,30 @@ def test_positions_and_yaw_up_to_their_limits_are_accepted_beyond_them_refused()
             validate_plant_state(_plant(x=x, y=y))
     with pytest.raises(ValueError, match=r"plant theta_r = 1000.5 rad beyond ±1000 rad"):
         validate_plant_state(_plant(theta=1000.5, gamma=0.25))
+
+
+def test_a_plant_state_given_as_a_list_is_checked_for_a_jackknife_too(
+    solver: BaselineSolver,
+) -> None:
+    beta = CFG.beta_max + BETA_MARGIN + 1e-3  # inside pi/2: only the path limit stops it
+    cmd = Guidance(CFG, FIELD, solver).step([0.0, 0.0, beta, 0.0, beta, 0.0], 0)
+    assert cmd.mode == MODE_STOP and "jackknife" in cmd.status
+
+
+def test_a_standstill_is_a_stop_record_that_does_not_latch(solver: BaselineSolver) -> None:
+    g = Guidance(CFG, FIELD, solver)
+    cmd = g.standstill(4, "waiting for a state")
+    assert (cmd.mode, cmd.status, cmd.solve_ms, cmd.iterations) == (
+        MODE_STOP,
+        "waiting for a state",
+        0.0,
+        0,
+    )
+    assert cmd.step == 4 and not g.stopping
+    assert g.step(_plant(), 5).mode == MODE_NMPC
+
+
+@pytest.mark.parametrize("u", [[0.0, 0.0], [0.0] * 4, [[0.0, 0.0, 0.0]], 0.0])
+def test_an_applied_input_of_another_shape_is_refused(solver: BaselineSolver, u: object) -> None:
+    with pytest.raises(ValueError, match=r"u_applied must be 3 finite numbers"):
+        Guidance(CFG, FIELD, solver).step(_plant(), 0, u_applied=u)
