@@ -412,3 +412,22 @@ def test_a_standstill_is_a_stop_record_that_does_not_latch(solver: BaselineSolve
 def test_an_applied_input_of_another_shape_is_refused(solver: BaselineSolver, u: object) -> None:
     with pytest.raises(ValueError, match=r"u_applied must be 3 finite numbers"):
         Guidance(CFG, FIELD, solver).step(_plant(), 0, u_applied=u)
+
+
+def test_a_lead_in_ends_along_the_path_start_not_its_end(solver: BaselineSolver) -> None:
+    along = np.arange(0.0, 20.0, 0.1)  # 1 m/s at Ts: a row along +x, then one along +y
+    corner = np.zeros((2 * len(along), NX))
+    corner[: len(along), 0] = along
+    corner[len(along) :, 0], corner[len(along) :, 1] = 20.0, along + 0.1
+    corner[len(along) :, 2] = math.pi / 2
+    g = Guidance(CFG, corner, solver)
+    g.step(_plant(x=-12.0, y=-6.0), 0)
+    half = APPROACH_ALIGN_M / 2  # on the final straight into the start, along +x (not +y)
+    np.testing.assert_allclose(g.path.point(g.approach_m - half), [-half, 0.0], atol=0.02)
+
+
+def test_a_stop_record_has_the_horizon_s_shapes_for_an_odd_horizon() -> None:
+    odd = CFG.updated(N=9)
+    cmd = Guidance(odd, FIELD, BaselineSolver(odd)).standstill(0, "at rest")
+    assert cmd.x_plan.shape == (10, NX) and np.all(np.isnan(cmd.x_plan))
+    assert cmd.u_plan.shape == (9, NU) and np.all(cmd.u_plan == 0.0)

@@ -55,7 +55,7 @@ def test_a_session_frame_token_outside_1_to_2_32_minus_1_is_refused(token: objec
         CODEC.encode(EcuSession(token, counter=0))
 
 
-@pytest.mark.parametrize("token", [-1, 1 << 32, True, "5"])
+@pytest.mark.parametrize("token", [-1, 1 << 32, (1 << 32) + 1, 1 << 40, True, "5"])
 def test_a_command_session_outside_0_to_2_32_minus_1_is_refused(token: object) -> None:
     with pytest.raises(CodecError, match=r"session token must be an integer in 0\.\.2\^32-1"):
         CODEC.encode(ArticulatedCmd("off", 0.0, 0.0, 0.0, session=token))
