@@ -238,3 +238,20 @@ def test_a_smaller_command_of_the_same_sign_while_ramping_is_followed_at_once() 
     assert 0.1 < rules.update(s.t).v_f < 1.0  # ramping
     s.send("engaged", 0.05)
     assert rules.update(s.t).v_f == 0.05
+
+
+def test_armed_as_the_very_first_frame_is_a_sequence_error() -> None:
+    rules = EcuRules()
+    Stream(rules).send("armed")
+    assert (rules.state, rules.exit_code) == ("off", "sequence_error")
+
+
+def test_engaged_frames_keep_the_exit_code_none_while_armed_early_and_while_engaged() -> None:
+    rules = EcuRules(EcuRulesConfig(min_armed_s=0.12))
+    s = Stream(rules)
+    s.engage(1.0)  # engaged too early: still armed, nothing to report
+    assert (rules.state, rules.exit_code) == ("armed", "none")
+    s.send("engaged", 1.0)
+    s.send("engaged", 1.0)
+    s.send("engaged", 1.0)
+    assert (rules.state, rules.exit_code) == ("engaged", "none")

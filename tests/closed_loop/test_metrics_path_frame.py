@@ -1,0 +1,103 @@
+"""The path-frame metrics by hand on the synthetic path of test_metrics_hand_computed (a 10 m row,
+a R = 5 m turn, a row back, 1 m/s every 0.1 s): mid-row cross-track, coverage, joining after an
+approach or a lead-in, and the trailer's speeds on straights and in turns."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_metrics_hand_computed import REF, _perturbed
+
+from sil.metrics import COVER_RADIUS, compute_metrics, coverage, joined_index
+
+LENGTH = float(REF.s[-1])
+
+
+def _path(xy: np.ndarray, time: np.ndarray | None = None, **kw: object) -> dict:
+    t = REF.t if time is None else time
+    return compute_metrics(REF, t, xy, np.ones(len(t)), 0, len(t), **kw)["tracking"]["path"]
+
+
+def test_mid_row_cross_track_is_the_mid_row_sample_only() -> None:
+    xy, _, _ = _perturbed()
+    path = _path(xy)
+    assert path["cross_track_straight_mid_max"] == pytest.approx(0.02, abs=1e-9)
+    assert path["missed_m"] == 0.0 and path["completed"] == 1.0
+    assert path["joined_s"] == 0.0
+
+
+def test_a_stretch_driven_a_metre_off_is_missed_and_not_completed() -> None:
+    xy = REF.xy.copy()
+    xy[300:, 1] += 1.0  # the last 5.7 m of the return row, 1 m to its right
+    path = _path(xy)
+    # path points beyond 0.5 m of the track: the row's last 5.7 m, less the half metre the
+    # offset track still reaches on the row at k = 299 (one 5 cm spacing either way)
+    expected = LENGTH - float(REF.s[300]) - COVER_RADIUS * np.sqrt(0.75)
+    assert path["missed_m"] == pytest.approx(expected, abs=0.11)
+    assert path["completed"] == pytest.approx(1 - path["missed_m"] / LENGTH, abs=1e-12)
+
+
+def test_one_logged_sample_covers_half_a_metre_of_path() -> None:
+    missed, completed = coverage(REF, REF.xy[:1])
+    assert missed == pytest.approx(LENGTH - COVER_RADIUS, abs=0.051)
+    assert 0.0 < completed < 0.02
+
+
+def test_joining_is_the_first_sample_within_the_radius_after_any_lead_in() -> None:
+    cross = np.array([2.0, 1.0, 0.4, 0.2, 0.9, 0.1, 0.0])
+    assert joined_index(cross) == 2
+    assert joined_index(np.array([0.6, COVER_RADIUS, 0.0])) == 1  # at the radius: joined
+    lead_in = np.array([True, True, True, True, False, False, False])
+    assert joined_index(cross, lead_in) == 5  # 0.9 m at index 4 is not yet on the path
+    assert joined_index(cross, np.zeros(7, dtype=bool)) == 2
+    assert joined_index(np.full(4, 3.0)) == 4  # never: the length
+
+
+def test_an_approach_is_not_cross_track_and_joined_s_is_when_it_ends() -> None:
+    """3 m right of the row for the first 2 s, then on it: no cross-track of 3 m anywhere,
+    joined 2 s in; the same with a lead-in flag ending 1 s later joins then."""
+    xy = REF.xy.copy()
+    xy[:20, 1] -= 3.0
+    xy[40:60, 1] += 0.3  # on the path, mid-row: the only cross-track
+    path = _path(xy)
+    assert path["joined_s"] == pytest.approx(2.0)
+    assert path["cross_track_straight_mid_max"] == pytest.approx(0.3, abs=1e-9)
+    assert path["cross_track_straight_max"] == pytest.approx(0.3, abs=1e-9)
+    lead_in = np.arange(len(REF)) < 30
+    late = _path(xy, lead_in=lead_in)
+    assert late["joined_s"] == pytest.approx(3.0)
+
+
+def test_speeds_on_straights_and_in_turns_from_the_logged_positions() -> None:
+    time = REF.t.copy()
+    time[50:] -= 0.04  # the 0.1 m step k = 49 -> 50 on the row in 0.06 s
+    time[150:] -= 0.02  # the turn's chord k = 149 -> 150 in 0.08 s
+    path = _path(REF.xy, time)
+    assert path["speed_straight_max"] == pytest.approx(0.1 / 0.06, rel=1e-6)
+    chord = float(np.linalg.norm(REF.xy[150] - REF.xy[149]))
+    assert path["speed_turn_max"] == pytest.approx(chord / 0.08, rel=1e-6)
+
+
+def test_coverage_ends_at_the_last_path_point_within_the_radius() -> None:
+    """Driven: the first row only, up to (9.9, 0). Covered: the row and the turn's arc points
+    (every 5 pi / 315 m) within 0.5 m of (9.9, 0); missed: every stretch from the last covered
+    point on (a stretch with one uncovered end is missed)."""
+    spacing = 5 * math.pi / math.ceil(5 * math.pi / 0.05)
+    a = np.arange(0, 40) * spacing
+    arc = np.column_stack([10 + 5 * np.sin(a / 5), 5 - 5 * np.cos(a / 5)])
+    last = a[np.flatnonzero(np.linalg.norm(arc - [9.9, 0.0], axis=1) <= COVER_RADIUS)[-1]]
+    missed, completed = coverage(REF, REF.xy[:100])
+    assert missed == pytest.approx(LENGTH - (10.0 + last), abs=1e-9)
+    assert completed == pytest.approx(1 - missed / LENGTH, abs=1e-12)
+
+
+def test_a_speed_belongs_to_the_interval_s_first_sample() -> None:
+    """The fast step is k = 99 -> 100, from the row's last sample into the turn: a straight's."""
+    time = REF.t.copy()
+    time[100:] -= 0.04
+    path = _path(REF.xy, time)
+    step = float(np.linalg.norm(REF.xy[100] - REF.xy[99]))
+    assert path["speed_straight_max"] == pytest.approx(step / 0.06, rel=1e-6)
+    assert path["speed_turn_max"] < 1.01
