@@ -101,3 +101,12 @@ def test_a_speed_belongs_to_the_interval_s_first_sample() -> None:
     step = float(np.linalg.norm(REF.xy[100] - REF.xy[99]))
     assert path["speed_straight_max"] == pytest.approx(step / 0.06, rel=1e-6)
     assert path["speed_turn_max"] < 1.01
+
+
+def test_the_first_sample_is_scored_and_an_empty_log_misses_the_whole_path() -> None:
+    xy = REF.xy.copy()
+    xy[0, 0] -= 0.4  # k = 0: inside the reference's time
+    world = compute_metrics(REF, REF.t, xy, np.ones(len(REF)), 0, 1)["tracking"]["world"]
+    assert world["ex_max"] == pytest.approx(0.4, abs=1e-12)
+    empty = _path(np.zeros((0, 2)), np.zeros(0))
+    assert empty["missed_m"] == LENGTH and empty["completed"] == 0.0

@@ -218,6 +218,7 @@ def test_a_start_beyond_the_approach_range_is_refused_and_latched(
         assert f"{distance:.1f} m from the path start" in cmd.status and "0 deg off" in cmd.status
         assert f"({APPROACH_MAX_M:g} m)" in cmd.status
         assert g.stopping and cmd.consecutive_failures == 1
+        assert (cmd.solve_ms, cmd.iterations) == (0.0, 0)  # no solve was attempted
         np.testing.assert_array_equal(cmd.u, np.zeros(NU))
         later = g.step(_plant(x=-distance), 1)
         assert later.mode == MODE_STOP and later.status.startswith("stopping (latched): refused:")
