@@ -245,3 +245,37 @@ def test_a_dbc_with_overlapping_signals_is_refused(tmp_path: Path) -> None:
     broken.write_text(text.replace(" SG_ Mode : 12|2@1+", " SG_ Mode : 10|2@1+"))  # on the counter
     with pytest.raises(cantools.database.errors.Error):
         CanCodec(broken)
+
+
+@pytest.mark.parametrize("token", [(1 << 32) + 1, 1 << 40])
+def test_a_session_frame_token_above_2_32_is_refused_by_the_codec(token: int) -> None:
+    with pytest.raises(CodecError, match=r"session token must be an integer in 1\.\.2\^32-1"):
+        CODEC.encode(EcuSession(token, counter=0))
+
+
+@pytest.mark.parametrize("sequence", [True, "5", 5.0])
+def test_a_heartbeat_sequence_that_is_not_an_integer_is_refused(sequence: object) -> None:
+    with pytest.raises(CodecError, match="heartbeat sequence must be an integer"):
+        CODEC.encode(Heartbeat(sequence))
+
+
+@pytest.mark.parametrize("value", [True, "1.0", None])
+def test_a_physical_value_that_is_not_a_number_is_refused(value: object) -> None:
+    with pytest.raises(CodecError, match=r"FrontSpeed must be a number"):
+        CODEC.encode(ArticulatedCmd("engaged", value, 0.0, 0.0, session=5))
+
+
+def test_nine_data_bytes_under_a_dlc_of_8_are_not_a_classic_frame() -> None:
+    good = CODEC.encode(ArticulatedCmd("off", 0.0, 0.0, 0.0)).message
+    long = can.Message(arbitration_id=good.arbitration_id, data=bytes(good.data) + b"\0", dlc=8)
+    got = CODEC.decode(long)
+    assert got.kind == "bad_frame" and "classic 8-byte" in got.reason
+
+
+class _IdOnly:
+    arbitration_id = 0x0CFF101C  # an integer id, but nothing else a frame has
+
+
+def test_an_undecodable_object_with_an_integer_id_is_rejected_under_that_id() -> None:
+    got = CODEC.decode(_IdOnly())
+    assert (got.arbitration_id, got.kind) == (0x0CFF101C, "bad_frame")
