@@ -110,3 +110,39 @@ def test_the_first_sample_is_scored_and_an_empty_log_misses_the_whole_path() -> 
     assert world["ex_max"] == pytest.approx(0.4, abs=1e-12)
     empty = _path(np.zeros((0, 2)), np.zeros(0))
     assert empty["missed_m"] == LENGTH and empty["completed"] == 0.0
+
+
+def test_a_sample_logged_before_t_0_is_not_scored() -> None:
+    time = np.r_[-0.1, REF.t]
+    xy = np.vstack([[5.0, 5.0], REF.xy])  # 5 m off, a tenth of a second before the start
+    world = compute_metrics(REF, time, xy, np.ones(len(time)), 0, 1)["tracking"]["world"]
+    assert world["ex_max"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_repeated_timestamp_is_no_speed_not_an_infinite_one() -> None:
+    time = REF.t.copy()
+    time[51] = time[50]  # two samples logged at the same time
+    path = _path(REF.xy, time)
+    assert path["speed_straight_max"] == pytest.approx(1.0, rel=1e-6)  # the other steps' 1 m/s
+
+
+def test_the_joining_sample_counts_and_turn_errors_stay_in_the_turn() -> None:
+    xy = REF.xy.copy()
+    xy[:20, 1] -= 3.0  # an approach from 3 m right of the row
+    xy[20, 1] -= 0.45  # the first sample within 0.5 m: joined, and its cross-track counts
+    radial = (REF.xy[180] - np.array([10.0, 5.0])) / 5.0
+    xy[180] += 0.4 * radial  # 0.4 m outwards in the turn
+    path = _path(xy)
+    assert path["joined_s"] == pytest.approx(2.0)
+    assert path["cross_track_straight_max"] == pytest.approx(0.45, abs=1e-9)
+    assert path["cross_track_turn_max"] == pytest.approx(0.4, abs=1e-9)
+
+
+def test_a_detour_misses_the_stretch_between_its_last_and_first_covered_points() -> None:
+    """Off the row via (6.5, -2) between (4.9, 0) and (8, 0): row points with 5.54 < x < 7.375
+    are farther than 0.5 m from the track (x = 5.55 ... 7.35 on the 5 cm grid), so the 38 grid
+    steps from 5.50 to 7.40 are missed: a step with either end uncovered is not covered."""
+    xy = np.vstack([REF.xy[:50], [[6.5, -2.0]], REF.xy[80:]])
+    missed, completed = coverage(REF, xy)
+    assert missed == pytest.approx(38 * 0.05, abs=1e-9)
+    assert completed == pytest.approx(1 - missed / LENGTH, abs=1e-12)
