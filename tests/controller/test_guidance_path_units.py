@@ -268,7 +268,8 @@ def test_the_front_axle_heading_adds_gamma_and_phi() -> None:
 def test_the_jackknife_limit_is_beta_max_plus_the_margin_in_path_and_pi_half_in_time(
     solver: BaselineSolver, time_solver: BaselineSolver, side: float
 ) -> None:
-    limit = CFG.beta_max + BETA_MARGIN
+    assert CFG.beta_max == pytest.approx(math.radians(60.0))
+    limit = math.radians(65.0)  # beta_max + 5 deg (BETA_MARGIN)
     for beta, stops in ((limit - 1e-3, False), (limit, True), (limit + 1e-3, True)):
         cmd = Guidance(CFG, FIELD, solver).step(_plant(theta=side * beta, beta=side * beta), 0)
         assert ("jackknife" in cmd.status) is stops, (beta, cmd.status)
@@ -432,3 +433,47 @@ def test_a_stop_record_has_the_horizon_s_shapes_for_an_odd_horizon() -> None:
     cmd = Guidance(odd, FIELD, BaselineSolver(odd)).standstill(0, "at rest")
     assert cmd.x_plan.shape == (10, NX) and np.all(np.isnan(cmd.x_plan))
     assert cmd.u_plan.shape == (9, NU) and np.all(cmd.u_plan == 0.0)
+
+
+def test_an_unimportable_solver_module_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    from controller import guidance
+
+    monkeypatch.setitem(guidance.SOLVER_REGISTRY, "baseline", "controller.no_such_solver:X")
+    with pytest.raises(ValueError, match="solver 'baseline' is not available"):
+        guidance.make_solver(CFG)
+
+
+@pytest.mark.parametrize("config", [CFG, TIME_CFG], ids=["path", "time"])
+def test_the_yaw_is_taken_onto_the_reference_s_branch(
+    solver: BaselineSolver, time_solver: BaselineSolver, config: NmpcConfig
+) -> None:
+    inner = solver if config is CFG else time_solver
+    for theta, expected in (
+        (2 * math.pi, 0.0),
+        (2 * math.pi - 0.3, -0.3),
+        (-4 * math.pi + 0.2, 0.2),
+    ):
+        rec = Recording(inner)
+        Guidance(config, FIELD, rec).step(_plant(theta=theta), 0)
+        assert rec.calls[0][0][2] == pytest.approx(expected, abs=1e-12), theta
+
+
+def test_a_malformed_state_is_refused_for_its_shape_not_stopped_as_a_jackknife(
+    solver: BaselineSolver,
+) -> None:
+    five = np.array([0.0, 0.0, 0.0, 0.0, 1.3])  # beta-like 1.3 rad at index 4, one entry short
+    g = Guidance(CFG, FIELD, solver)
+    with pytest.raises(ValueError, match="shape"):
+        g.step(five, 0)
+    assert not g.stopping
+
+
+def test_a_path_formulation_named_by_a_parsed_string_has_the_path_limit(
+    solver: BaselineSolver,
+) -> None:
+    """A config read from a file carries a string that is equal to, not the same object as, the
+    literal "path": the jackknife limit must still be the path formulation's."""
+    parsed = CFG.updated(reference="".join(["pa", "th"]))
+    beta = math.radians(66.0)  # beyond 65 deg, inside pi/2
+    cmd = Guidance(parsed, FIELD, solver).step(_plant(theta=beta, beta=beta), 0)
+    assert "jackknife" in cmd.status
