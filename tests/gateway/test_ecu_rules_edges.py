@@ -50,7 +50,7 @@ def test_tokens_1_to_2_32_minus_1_are_accepted_and_used(token: int) -> None:
     assert EcuRules(EcuRulesConfig(session_token=token)).session_token == token
 
 
-@pytest.mark.parametrize("token", [0, -1, 2**32, True, 1.0, "7"])
+@pytest.mark.parametrize("token", [0, -1, 2**32, 2**32 + 1, 2**40, True, 1.0, "7"])
 def test_tokens_outside_1_to_2_32_minus_1_are_refused(token: object) -> None:
     with pytest.raises(ValueError, match="session_token"):
         EcuRulesConfig(session_token=token)  # type: ignore[arg-type]
@@ -255,3 +255,53 @@ def test_engaged_frames_keep_the_exit_code_none_while_armed_early_and_while_enga
     s.send("engaged", 1.0)
     s.send("engaged", 1.0)
     assert (rules.state, rules.exit_code) == ("engaged", "none")
+
+
+def test_the_re_engage_ramp_is_1_m_s2_by_default_and_must_be_positive() -> None:
+    rules, s = _reengaged(1.5)
+    first = rules.update(s.t).v_f
+    s.send("engaged", 1.5)
+    assert rules.update(s.t).v_f - first == pytest.approx(1.0 * TS, abs=1e-9)  # 5 cm per 50 ms
+    for bad in (-1.0, 0.0):
+        with pytest.raises(ValueError):
+            EcuRulesConfig(v_f_accel=bad)
+
+
+def test_the_output_is_engaged_only_while_engaged() -> None:
+    rules = EcuRules()
+    s = Stream(rules)
+    s.send("off")
+    s.send("armed")
+    assert rules.state == "armed" and not rules.update(s.t).engaged
+    s.send("engaged", 1.0)
+    assert rules.update(s.t).engaged
+
+
+def test_an_armed_ecu_never_applies_the_speed_latched_while_engaged() -> None:
+    """Engaged at 1.5 m/s, re-armed (a disengage), off, armed again: while armed the speed only
+    decelerates at v_f_decel from what was applied, never back to the latched 1.5 m/s."""
+    rules = EcuRules()
+    s = Stream(rules)
+    s.engage(1.5)
+    assert rules.update(s.t).v_f == 1.5
+    s.send("armed")  # re-arming is a disengage
+    s.send("off")
+    s.send("armed")
+    assert rules.state == "armed"
+    speeds = [rules.update(s.t + 0.05 * i).v_f for i in range(1, 4)]
+    assert speeds[0] < 1.5 and speeds == sorted(speeds, reverse=True)
+
+
+def test_the_first_update_after_power_up_has_no_time_to_ramp_in() -> None:
+    rules = EcuRules()
+    s = Stream(rules)
+    s.engage(1.5)  # the first engage: applied at once, no update before it
+    s.send("off")
+    s.engage(1.5)  # a re-engage, still before any update
+    assert rules.update(s.t).v_f == 0.0  # ramping from the applied 0, over no elapsed time
+
+
+def test_a_refused_engaged_frame_is_not_counted_as_applied() -> None:
+    rules = EcuRules()
+    Stream(rules).send("engaged", 1.0)  # engaged straight from off: a sequence error
+    assert (rules.exit_code, rules.counts.applied) == ("sequence_error", 0)
