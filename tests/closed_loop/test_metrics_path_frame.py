@@ -146,3 +146,29 @@ def test_a_detour_misses_the_stretch_between_its_last_and_first_covered_points()
     missed, completed = coverage(REF, xy)
     assert missed == pytest.approx(38 * 0.05, abs=1e-9)
     assert completed == pytest.approx(1 - missed / LENGTH, abs=1e-12)
+
+
+def test_settled_starts_at_settle_s_and_ends_stop_s_before_the_end_by_default() -> None:
+    from sil.metrics import tracking_metrics
+
+    xy = REF.xy.copy()
+    xy[35, 0] += 0.06  # t = 3.5 s: settled (after 3 s)
+    xy[320, 0] += 0.08  # t = 32.0 s: settled, 3.7 s before the end (the stop is the last 3 s)
+    world = tracking_metrics(REF, REF.t, xy)["world"]
+    assert world["ex_max_settled"] == pytest.approx(0.08, abs=1e-12)
+    xy[320, 0] -= 0.08
+    assert tracking_metrics(REF, REF.t, xy)["world"]["ex_max_settled"] == pytest.approx(0.06)
+
+
+def test_turn_errors_are_not_straight_errors_in_the_world_frame() -> None:
+    xy = REF.xy.copy()
+    xy[180, 1] += 0.3  # in the turn
+    xy[50, 1] += 0.01  # on the row
+    world = compute_metrics(REF, REF.t, xy, np.ones(len(REF)), 0, 1)["tracking"]["world"]
+    assert world["ey_straight_max"] == pytest.approx(0.01, abs=1e-12)
+    assert world["ey_turn_max"] == pytest.approx(0.3, abs=1e-12)
+
+
+def test_positions_with_three_columns_are_refused() -> None:
+    with pytest.raises(ValueError, match="need time"):
+        compute_metrics(REF, REF.t, np.zeros((len(REF), 3)), np.ones(len(REF)), 0, 1)
