@@ -18,6 +18,7 @@ from __future__ import annotations
 import importlib
 import logging
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -136,7 +137,9 @@ class Guidance:
         self._s_plan: np.ndarray | None = None  # progress of the last accepted plan's nodes
         self._vs_last = 0.0  # progress rate of the last command
         self._last_point = np.zeros(2)  # controlled point at the last progress measurement
-        self._stall_from, self._stall_steps = 0.0, 0  # progress where a stall began, its length
+        # progress over the last STALL_S of samples that could be a stall (sliding window)
+        self._stall_window: deque[float] = deque(maxlen=round(STALL_S / self.config.Ts) + 1)
+        self._applied_v: float | None = None  # v_f in force this step, if the caller knows it
 
     def step(
         self,
@@ -163,8 +166,10 @@ class Guidance:
         x = validate_plant_state(x)
         if not isinstance(t, int | np.integer) or isinstance(t, bool) or t < 0:
             raise ValueError(f"step index must be an integer >= 0, got {t!r}")
+        self._applied_v = None
         if u_applied is not None:
             self.u_last = validate_input(u_applied, "u_applied")
+            self._applied_v = float(self.u_last[0])
         if beta_reason and not self.stopping:
             self._latch_stop(beta_reason)
         if self.stopping:
@@ -331,27 +336,28 @@ class Guidance:
         return self._issue(t, result.u, MODE_NMPC, True, result)
 
     def _stalled(self, v_f: float) -> str:
-        """Why the path formulation is stuck (a plan that keeps standing short of the path end,
-        e.g. in a turn tighter than the vehicle can drive), or ''. Never sit still in "nmpc"."""
+        """Why the path formulation is stuck short of the path end, or ''. Never sit still in
+        "nmpc". Stuck: under STALL_PROGRESS_M of progress in STALL_S while either the plan keeps
+        standing (v_f < STALL_V, e.g. a turn tighter than the vehicle can drive) or the vehicle
+        is driven (applied v_f >= STALL_V) but does not move (stuck, slipping, a dead drive).
+        An operator or ECU hold (applied 0, our plan driving on) is neither: it ends by itself."""
         if self.path is None or self.progress is None:
             return ""
         ahead = self.progress < self.path.length - 0.5  # closer: arriving, not stalled
-        if not ahead or v_f >= STALL_V:
-            self._stall_from, self._stall_steps = self.progress, 0
+        standing_plan = v_f < STALL_V
+        driven = self._applied_v is not None and self._applied_v >= STALL_V
+        if not ahead or not (standing_plan or driven):
+            self._stall_window.clear()
             return ""
-        self._stall_steps += 1
-        if self._stall_steps * self.config.Ts < STALL_S:
-            return ""
-        if (
-            self.progress - self._stall_from >= STALL_PROGRESS_M
-        ):  # slow, but moving on: a new window
-            self._stall_from, self._stall_steps = self.progress, 0
-            return ""
-        return (
-            f"stalled at s = {self.progress - self.approach_m:.1f} m: under "
-            f"{STALL_PROGRESS_M:g} m of progress in {STALL_S:g} s, short of the path end "
-            "(a turn tighter than the vehicle can follow?)"
-        )
+        window = self._stall_window
+        window.append(self.progress)
+        if len(window) < window.maxlen or window[-1] - window[0] >= STALL_PROGRESS_M:
+            return ""  # not that long yet, or slow but moving on
+        at = f"stalled at s = {self.progress - self.approach_m:.1f} m: under "
+        at += f"{STALL_PROGRESS_M:g} m of progress in {STALL_S:g} s, short of the path end"
+        if standing_plan:
+            return f"{at} (the plan stands: a turn tighter than the vehicle can follow?)"
+        return f"{at} (driven at {self._applied_v:.2f} m/s but not moving: stuck or slipping?)"
 
     def _fail(self, t: int, result: SolveResult) -> Command:
         self.failures += 1
