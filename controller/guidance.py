@@ -278,7 +278,6 @@ class Guidance:
         if self.progress is None:  # first engagement: where it joins (the lead-in starts at 0)
             lo = self._entry
             hi = min(path.length, lo + PROGRESS_AHEAD)
-            self._stall_from = lo  # a stall is timed from here, not from s = 0
         else:  # never ahead of what the point could have covered: a far point cannot skip
             moved = float(np.linalg.norm(z[:2] - self._last_point))
             lo = max(0.0, self.progress - PROGRESS_BACK)

@@ -293,9 +293,9 @@ def _standing(solver: BaselineSolver, speed: float, reference: np.ndarray) -> Gu
 
 def test_a_plan_that_stands_still_for_stall_s_is_a_controlled_stop(solver: BaselineSolver) -> None:
     g = _standing(solver, 0.0, FIELD.states())
-    modes = [g.step(_plant(x=1.0), k).mode for k in range(STALL_STEPS - 1)]
-    assert modes == [MODE_NMPC] * (STALL_STEPS - 1)  # engaged on the path 1 m in, standing
-    cmd = g.step(_plant(x=1.0), STALL_STEPS - 1)  # 10 s of samples: the stall's limit
+    modes = [g.step(_plant(x=1.0), k).mode for k in range(STALL_STEPS)]
+    assert modes == [MODE_NMPC] * STALL_STEPS  # engaged on the path 1 m in, standing
+    cmd = g.step(_plant(x=1.0), STALL_STEPS)  # 10 s (100 steps) of standing: the stall's limit
     assert cmd.mode == MODE_STOP and "stalled at s = 1.0 m" in cmd.status, cmd.status
     assert g.stopping
 
@@ -319,7 +319,7 @@ def test_standing_within_half_a_metre_of_the_path_end_is_arriving(solver: Baseli
     for k in range(STALL_STEPS + 5):
         assert arriving.step(_plant(x=9.6), k).mode == MODE_NMPC, k
     short_of_it = _standing(solver, 0.0, short)
-    modes = [short_of_it.step(_plant(x=9.4), k).mode for k in range(STALL_STEPS)]
+    modes = [short_of_it.step(_plant(x=9.4), k).mode for k in range(STALL_STEPS + 1)]
     assert modes[-1] == MODE_STOP and modes[-2] == MODE_NMPC
 
 
