@@ -50,7 +50,7 @@ def test_tokens_1_to_2_32_minus_1_are_accepted_and_used(token: int) -> None:
     assert EcuRules(EcuRulesConfig(session_token=token)).session_token == token
 
 
-@pytest.mark.parametrize("token", [0, -1, 2**32, True, 1.0, "7"])
+@pytest.mark.parametrize("token", [0, -1, 2**32, 2**32 + 1, 2**40, True, 1.0, "7"])
 def test_tokens_outside_1_to_2_32_minus_1_are_refused(token: object) -> None:
     with pytest.raises(ValueError, match="session_token"):
         EcuRulesConfig(session_token=token)  # type: ignore[arg-type]
@@ -170,3 +170,138 @@ def test_a_reversal_while_ramping_is_a_rise_from_the_applied_speed() -> None:
     s.send("engaged", -0.3)
     after = rules.update(s.t).v_f
     assert after == pytest.approx(before - EcuRulesConfig().v_f_accel * TS)
+
+
+def test_random_tokens_are_not_all_odd_or_all_even() -> None:
+    tokens = [EcuRules().session_token for _ in range(64)]
+    assert {t % 2 for t in tokens} == {0, 1}  # one parity in 64 draws: probability 2^-63
+
+
+def test_once_the_command_falls_the_re_engage_ramp_is_over_and_a_rise_is_followed() -> None:
+    rules, s = _reengaged(1.5)
+    rules.update(s.t)
+    s.send("engaged", 1.5)
+    assert 0 < rules.update(s.t).v_f < 1.0  # ramping
+    s.send("engaged", 0.0)
+    assert rules.update(s.t).v_f == 0.0  # the ramp ends: the command is reached
+    s.send("engaged", 1.2)
+    assert rules.update(s.t).v_f == 1.2  # a later rise is the command's own: no ramp
+
+
+def test_the_config_and_the_output_are_frozen() -> None:
+    config = EcuRulesConfig()
+    with pytest.raises(AttributeError):
+        config.timeout_s = 1.0  # type: ignore[misc]
+    output = EcuRules(config).update(0.0)
+    with pytest.raises(AttributeError):
+        output.v_f = 1.0  # type: ignore[misc]
+
+
+def test_random_tokens_reach_the_upper_half_of_the_range() -> None:
+    tokens = [EcuRules().session_token for _ in range(64)]
+    assert max(tokens) > 2**31  # all 64 in the lower half: probability 2^-64
+
+
+def test_an_off_with_a_stop_reason_while_off_changes_no_exit_code() -> None:
+    """Only a disengage (engaged, or armed) reports the gateway's stop reason."""
+    rules = EcuRules()
+    s = Stream(rules)
+    for reason in ("command_timeout", "controller_lost"):
+        frame = ArticulatedCmd("off", 0.0, 0.0, 0.0, reason, counter=s.counter % 16)
+        rules.on_frame(s.t, frame)
+        s.counter, s.t = s.counter + 1, s.t + TS
+        assert (rules.state, rules.exit_code) == ("off", "none"), reason
+
+
+def test_engaged_frames_inside_the_armed_dwell_are_not_applied() -> None:
+    rules = EcuRules(EcuRulesConfig(min_armed_s=0.12))
+    s = Stream(rules)
+    s.engage(1.5)  # engaged 50 ms after armed: too early
+    s.send("engaged", 1.5)  # 100 ms: still too early
+    assert rules.state == "armed" and rules.counts.applied == 0
+    assert rules.update(s.t).v_f == 0.0
+    s.send("engaged", 1.5)
+    assert rules.state == "engaged" and rules.counts.applied == 1
+
+
+def test_a_re_engage_commanding_standstill_at_rest_stays_at_rest() -> None:
+    rules, s = _reengaged(0.0)
+    for _ in range(3):
+        assert rules.update(s.t).v_f == 0.0
+        s.send("engaged", 0.0)
+
+
+def test_a_smaller_command_of_the_same_sign_while_ramping_is_followed_at_once() -> None:
+    rules, s = _reengaged(1.5)
+    rules.update(s.t)
+    s.send("engaged", 1.5)
+    assert 0.1 < rules.update(s.t).v_f < 1.0  # ramping
+    s.send("engaged", 0.05)
+    assert rules.update(s.t).v_f == 0.05
+
+
+def test_armed_as_the_very_first_frame_is_a_sequence_error() -> None:
+    rules = EcuRules()
+    Stream(rules).send("armed")
+    assert (rules.state, rules.exit_code) == ("off", "sequence_error")
+
+
+def test_engaged_frames_keep_the_exit_code_none_while_armed_early_and_while_engaged() -> None:
+    rules = EcuRules(EcuRulesConfig(min_armed_s=0.12))
+    s = Stream(rules)
+    s.engage(1.0)  # engaged too early: still armed, nothing to report
+    assert (rules.state, rules.exit_code) == ("armed", "none")
+    s.send("engaged", 1.0)
+    s.send("engaged", 1.0)
+    s.send("engaged", 1.0)
+    assert (rules.state, rules.exit_code) == ("engaged", "none")
+
+
+def test_the_re_engage_ramp_is_1_m_s2_by_default_and_must_be_positive() -> None:
+    rules, s = _reengaged(1.5)
+    first = rules.update(s.t).v_f
+    s.send("engaged", 1.5)
+    assert rules.update(s.t).v_f - first == pytest.approx(1.0 * TS, abs=1e-9)  # 5 cm per 50 ms
+    for bad in (-1.0, 0.0):
+        with pytest.raises(ValueError):
+            EcuRulesConfig(v_f_accel=bad)
+
+
+def test_the_output_is_engaged_only_while_engaged() -> None:
+    rules = EcuRules()
+    s = Stream(rules)
+    s.send("off")
+    s.send("armed")
+    assert rules.state == "armed" and not rules.update(s.t).engaged
+    s.send("engaged", 1.0)
+    assert rules.update(s.t).engaged
+
+
+def test_an_armed_ecu_never_applies_the_speed_latched_while_engaged() -> None:
+    """Engaged at 1.5 m/s, re-armed (a disengage), off, armed again: while armed the speed only
+    decelerates at v_f_decel from what was applied, never back to the latched 1.5 m/s."""
+    rules = EcuRules()
+    s = Stream(rules)
+    s.engage(1.5)
+    assert rules.update(s.t).v_f == 1.5
+    s.send("armed")  # re-arming is a disengage
+    s.send("off")
+    s.send("armed")
+    assert rules.state == "armed"
+    speeds = [rules.update(s.t + 0.05 * i).v_f for i in range(1, 4)]
+    assert speeds[0] < 1.5 and speeds == sorted(speeds, reverse=True)
+
+
+def test_the_first_update_after_power_up_has_no_time_to_ramp_in() -> None:
+    rules = EcuRules()
+    s = Stream(rules)
+    s.engage(1.5)  # the first engage: applied at once, no update before it
+    s.send("off")
+    s.engage(1.5)  # a re-engage, still before any update
+    assert rules.update(s.t).v_f == 0.0  # ramping from the applied 0, over no elapsed time
+
+
+def test_a_refused_engaged_frame_is_not_counted_as_applied() -> None:
+    rules = EcuRules()
+    Stream(rules).send("engaged", 1.0)  # engaged straight from off: a sequence error
+    assert (rules.exit_code, rules.counts.applied) == ("sequence_error", 0)
