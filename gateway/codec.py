@@ -7,6 +7,7 @@ The stateful alive-counter check is the receiver's (gateway.e2e.CounterCheck).""
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -100,7 +101,8 @@ class CanCodec:
             "StopReason": _choice(f.stop_reason, STOP_REASONS, "stop_reason"),
         }
         physical = {"SteerRate": f.omega2, "ArticulationRate": f.omega1, "FrontSpeed": f.v_f}
-        return self._protected(self.cmd, signals, physical, _session_bytes(f.session))
+        seal = _session_bytes(f.session, signals["AliveCounter"])
+        return self._protected(self.cmd, signals, physical, seal)
 
     def _encode_session(self, f: EcuSession) -> Encoded:
         token = f.token
@@ -221,10 +223,11 @@ class CanCodec:
         """The token the command's CRC was computed with: the receiver's, or none for an "off"
         frame; None if neither matches (a corrupt frame or another session's)."""
         data_id = self.data_id(self.cmd)
-        if raw["CRC"] == profile2_crc(data + _session_bytes(session), data_id):
+        counter = int(raw["AliveCounter"])
+        if raw["CRC"] == profile2_crc(data + _session_bytes(session, counter), data_id):
             return session
         off = raw["Mode"] == COMMAND_MODES.index("off")
-        if off and raw["CRC"] == profile2_crc(data + _session_bytes(NO_SESSION), data_id):
+        if off and raw["CRC"] == profile2_crc(data + _session_bytes(NO_SESSION, counter), data_id):
             return NO_SESSION
         return None
 
@@ -284,12 +287,22 @@ def _finite(value: float, name: str) -> float:
     return float(value)
 
 
-def _session_bytes(token: int) -> bytes:
-    """The session token as it enters the CRC (after bytes 1-7, before the data ID); no session
-    adds nothing, so such a frame carries the plain profile 2 CRC."""
+def _session_bytes(token: int, counter: int) -> bytes:
+    """The session seal as it enters the CRC (after bytes 1-7, before the data ID): the first 4
+    bytes of SHA-256(token, 4 bytes little-endian + the alive counter, 1 byte); no session adds
+    nothing, so such a frame carries the plain profile 2 CRC.
+
+    Why hashed, and per counter: a CRC is linear, so with the raw token folded in, the CRCs of one
+    frame under two tokens differ by a constant that depends on the tokens alone. For 1 token pair
+    in 256 it is 0, and then every frame of one session passes in the other: a replayed log
+    engaged a freshly started ECU. Hashed per counter, a frame of another session passes for 1
+    counter value in 256, independently for each, so a replay faults the ECU at its first or
+    second armed/engaged frame (engaging takes two: about 1 replay in 65,536, then faulting)."""
     if isinstance(token, bool) or not isinstance(token, int) or not 0 <= token < 1 << 32:
         raise CodecError(f"session token must be an integer in 0..2^32-1, got {token!r}")
-    return token.to_bytes(4, "little") if token != NO_SESSION else b""
+    if token == NO_SESSION:
+        return b""
+    return hashlib.sha256(token.to_bytes(4, "little") + bytes([counter])).digest()[:4]
 
 
 def _counter(counter: int) -> int:

@@ -5,6 +5,7 @@ inputs that are not frames at all."""
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import can
@@ -183,11 +184,12 @@ def test_an_in_range_command_is_not_flagged_as_clamped() -> None:
     assert CODEC.encode(GuidanceCommand(0.1, True)).clamped == ()
 
 
-def test_a_command_carries_the_profile_2_crc_over_its_bytes_the_4_token_bytes_and_the_id() -> None:
-    for token in (1, 0x00ABCDEF, TOKEN_MAX):
-        cmd = ArticulatedCmd("engaged", 1.0, 0.0, 0.0, counter=2, session=token)
+def test_a_command_carries_the_profile_2_crc_over_its_bytes_the_4_seal_bytes_and_the_id() -> None:
+    for token, counter in ((1, 0), (0x00ABCDEF, 2), (TOKEN_MAX, 15)):
+        cmd = ArticulatedCmd("engaged", 1.0, 0.0, 0.0, counter=counter, session=token)
         data = bytes(CODEC.encode(cmd).message.data)
-        expected = profile2_crc(data + token.to_bytes(4, "little"), CODEC.data_id(CODEC.cmd))
+        seal = hashlib.sha256(token.to_bytes(4, "little") + bytes([counter])).digest()[:4]
+        expected = profile2_crc(data + seal, CODEC.data_id(CODEC.cmd))
         assert data[0] == expected, token
     off = bytes(CODEC.encode(ArticulatedCmd("off", 0.0, 0.0, 0.0)).message.data)
     assert off[0] == profile2_crc(off, CODEC.data_id(CODEC.cmd))  # no session: no token bytes

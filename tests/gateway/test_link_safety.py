@@ -4,11 +4,13 @@ GatewayCore, VirtualEcu, EcuRules and CanCodec on a python-can `virtual` bus (lo
 from __future__ import annotations
 
 import itertools
+import random
 import uuid
 from dataclasses import replace
 
 import can
 import pytest
+from cantools.autosar.end_to_end import compute_profile2_crc
 from link_frames import CODEC, SESSION, EcuFrames, commands_in, session_core
 
 from contract import Command, EcuStatus
@@ -129,6 +131,55 @@ def test_1_a_replayed_log_never_engages_a_freshly_started_ecu(link) -> None:
         assert any(o.engaged for o in again) and recorded.rules.counts.applied >= 29
     finally:
         fresh_bus.shutdown()
+
+
+def _raw_token_twin(token: int, frame: can.Message) -> int:
+    """Another token whose raw bytes folded into the frame's CRC give the same CRC (computed with
+    cantools, not the codec): the 1 pair in 256 for which a linear seal passes a whole log."""
+    data_id = CODEC.data_id(CODEC.cmd)
+    data = bytes(frame.data)
+    target = compute_profile2_crc(data + token.to_bytes(4, "little"), data_id)
+    return next(
+        other
+        for other in range(token + 1, token + 100_000)
+        if compute_profile2_crc(data + other.to_bytes(4, "little"), data_id) == target
+    )
+
+
+def test_1_a_log_of_a_token_twin_under_a_linear_seal_never_engages_the_ecu(link) -> None:
+    """The defect: with the raw token in a linear CRC, a token pair whose CRCs agree on one frame
+    agrees on every frame (their difference depends on the tokens only): the whole replayed log
+    engaged the fresh ECU, for about 1 power-up in 256. The seal is hashed per alive counter."""
+    original = link()
+    assert [original.step(k).engaged for k in range(30)][1:] == [True] * 29
+    log = [(t, m) for t, m in original.sent if m.arbitration_id == CODEC.cmd.frame_id]
+    armed = next(m for _, m in log if CODEC.cmd.decode(m.data, decode_choices=False)["Mode"])
+    twin = _raw_token_twin(original.ecu.rules.session_token, armed)
+    bus = _bus(f"twin-{uuid.uuid4().hex[:8]}")
+    try:
+        fresh = VirtualEcu(bus, EcuRulesConfig(session_token=twin))
+        outputs = _replay(log, fresh, offset=3600.0)
+        assert not any(o.engaged for o in outputs)
+        assert fresh.rules.counts.applied == 0 and fresh.rules.counts.engagements == 0
+    finally:
+        bus.shutdown()
+
+
+def test_1_another_sessions_frame_passes_for_about_1_counter_in_256_never_for_a_log() -> None:
+    """Seeded: 2000 token pairs x 16 counters. Each (pair, counter) passes with p = 1/256 on its
+    own; no pair passes two consecutive counters (what engaging from a replay needs)."""
+    rng = random.Random(12)
+    passed = pairs_with_two_in_a_row = 0
+    for _ in range(2000):
+        mine, other = rng.randrange(1, 1 << 32), rng.randrange(1, 1 << 32)
+        ok = []
+        for counter in range(16):
+            frame = ArticulatedCmd("engaged", 1.0, 0.1, -0.1, counter=counter, session=other)
+            ok.append(isinstance(CODEC.decode(CODEC.encode(frame).message, mine), ArticulatedCmd))
+        passed += sum(ok)
+        pairs_with_two_in_a_row += any(a and b for a, b in zip(ok, ok[1:] + ok[:1], strict=True))
+    assert 2000 * 16 / 256 / 2 < passed < 2000 * 16 / 256 * 2, passed  # 125 expected
+    assert pairs_with_two_in_a_row == 0
 
 
 def fresh_session(link_: Link) -> int:

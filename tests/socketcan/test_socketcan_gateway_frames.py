@@ -7,6 +7,7 @@ property of that capture."""
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 from collections.abc import Iterator
 
@@ -112,8 +113,9 @@ def test_articulated_cmd_e2e_crc_and_alive_counter(capture):
     modes = []
     for m in capture["ArticulatedCmd"]:  # the CRC computed here with cantools, not gateway.e2e
         data = bytes(m.data)
+        seal = hashlib.sha256(token + bytes([data[1] & 0x0F])).digest()[:4]  # docs/can.md
         plain = m.data[0] == compute_profile2_crc(data, data_id)
-        sealed = m.data[0] == compute_profile2_crc(data + token, data_id)
+        sealed = m.data[0] == compute_profile2_crc(data + seal, data_id)
         assert plain or sealed, m
         modes.append((CMD.decode(data, decode_choices=False)["Mode"], sealed))
     # Every armed/engaged frame carries the session token; without it only "off". (An 8-bit CRC
