@@ -50,6 +50,7 @@ PROGRESS_BACK = 0.5  # m; the measured progress may fall back this much (noise, 
 PROGRESS_AHEAD = 0.1  # m; with PROGRESS_GAIN x the distance moved: how far progress may advance
 PROGRESS_GAIN = 1.5  # projection speed / point speed, inside a curve (R / (R - offset))
 ON_PATH_M, ON_PATH_DEG = 0.3, 10.0  # a start this close to the path start needs no approach
+CURVE_KAPPA = 0.01  # 1/m; a join where the path curves more needs the curve's hitch angle
 APPROACH_MAX_M = 60.0  # farther from the path start: refuse (controlled stop naming why)
 APPROACH_SPEED = 1.0  # m/s along the lead-in
 APPROACH_RADIUS = 5.0  # m; lead-in arcs: the paper field's turns (2.2x the vehicle's minimum)
@@ -224,8 +225,8 @@ class Guidance:
         trailer = self.config.model == "trailer"
         heading = z[2] - z[BETA] if trailer else z[2] + z[3] + z[5]
         entry = path.first_entry(z[:2], heading, ON_PATH_M, math.radians(ON_PATH_DEG))
-        if entry is not None:  # standing on the path (the start, or a re-engagement): join there
-            self._entry = entry
+        if entry is not None and self._fits_the_curve(z, entry):
+            self._entry = entry  # standing on the path (the start, a re-engagement): join there
             return ""
         distance = float(np.linalg.norm(z[:2] - path.xy[0]))
         error = path.heading_error(0.0, heading)
@@ -253,6 +254,31 @@ class Guidance:
             "approach: %.1f m lead-in from %.1f m off the path start", self.approach_m, distance
         )
         return ""
+
+    def _fits_the_curve(self, z: np.ndarray, entry: float) -> bool:
+        """Whether the trailer's hitch angle suits the path's curve where it would join: from a
+        start inside a curve with the hitch far from the curve's steady angle, every plan that
+        drives first carries the trailer off the arc, so standing is the OCP's optimum (a stall).
+        Such a start takes the lead-in from the path start instead (or its refusal)."""
+        if self.config.model != "trailer":
+            return True
+        path = self._field_path
+        assert path is not None
+        kappa = float(np.interp(entry, path.s, path.kappa))
+        if abs(kappa) < CURVE_KAPPA:  # on a straight a bent hitch straightens as it drives
+            return True
+        needed = steady_hitch_angle(self.config.vehicle.d1, self.config.vehicle.d2, kappa)
+        if abs(float(z[BETA]) - needed) <= math.radians(ON_PATH_DEG):
+            return True
+        log.info(
+            "start inside a curve at s = %.1f m (radius %.1f m) with hitch angle %.0f deg, the "
+            "curve needs %.0f deg: not joining there",
+            entry,
+            1.0 / abs(kappa),
+            math.degrees(float(z[BETA])),
+            math.degrees(needed),
+        )
+        return False
 
     def _servo_states(self, x: np.ndarray, servos: np.ndarray | None) -> np.ndarray:
         """The lagged model's servo states (empty without lags)."""
@@ -469,3 +495,14 @@ def validate_input(u: np.ndarray, name: str = "u") -> np.ndarray:
     if arr.shape != (NU,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be {NU} finite numbers [v_f, omega1, omega2], got {u!r}")
     return arr
+
+
+def steady_hitch_angle(d1: float, d2: float, kappa: float) -> float:
+    """The hitch angle beta of a trailer whose axle drives a circle of curvature kappa (sign of
+    kappa, + left), rear body hitched d1 behind its axle: atan(d2 / R) + asin(d1 / |OH|), with
+    the hitch at |OH| = sqrt(R^2 + d2^2) from the centre. 0 on a straight."""
+    if kappa == 0.0:
+        return 0.0
+    radius = 1.0 / abs(kappa)
+    hitch = math.hypot(radius, d2)
+    return math.copysign(math.atan(d2 / radius) + math.asin(min(1.0, d1 / hitch)), kappa)

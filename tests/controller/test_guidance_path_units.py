@@ -24,6 +24,7 @@ from controller.guidance import (
     STALL_S,
     YAW_LIMIT,
     Guidance,
+    steady_hitch_angle,
     validate_plant_state,
 )
 from controller.model import NU, NX
@@ -477,3 +478,42 @@ def test_a_path_formulation_named_by_a_parsed_string_has_the_path_limit(
     beta = math.radians(66.0)  # beyond 65 deg, inside pi/2
     cmd = Guidance(parsed, FIELD, solver).step(_plant(theta=beta, beta=beta), 0)
     assert "jackknife" in cmd.status
+
+
+def _on_the_first_turn(angle: float, beta: float) -> np.ndarray:
+    """The trailer axle on the paper field's first turn (centre (40, 5), R 5 m, CCW), `angle` rad
+    into it, heading along the arc, with hitch angle `beta` (theta_r = theta_t + beta)."""
+    polar = -math.pi / 2 + angle
+    x, y = 40.0 + 5.0 * math.cos(polar), 5.0 + 5.0 * math.sin(polar)
+    return _plant(x=x, y=y, theta=polar + math.pi / 2 + beta, beta=beta)
+
+
+def test_a_start_inside_a_curve_joins_only_with_the_curves_hitch_angle(
+    solver: BaselineSolver,
+) -> None:
+    """Standing inside the first turn with a straight hitch was a stall (every plan that drives
+    first carries the trailer off the arc): such a start takes the lead-in from the path start;
+    with the hitch at the curve's steady angle it joins where it stands."""
+    needed = steady_hitch_angle(CFG.vehicle.d1, CFG.vehicle.d2, 1.0 / 5.0)
+    assert math.degrees(needed) == pytest.approx(20.13, abs=0.01)  # atan(d2/R) + asin(d1/|OH|)
+    fits = Guidance(CFG, FIELD, solver)
+    fits.step(_on_the_first_turn(0.6, needed + math.radians(9.0)), 0)
+    assert fits.approach_m == 0.0 and fits.progress == pytest.approx(40.0 + 3.0, abs=0.1)
+    straight = Guidance(CFG, FIELD, solver)
+    straight.step(_on_the_first_turn(0.6, 0.0), 0)
+    assert straight.approach_m > 0.0  # 43 m from the path start: a lead-in, not a join
+    bent_wrong = Guidance(CFG, FIELD, solver)
+    bent_wrong.step(_on_the_first_turn(0.6, -needed), 0)
+    assert bent_wrong.approach_m > 0.0
+
+
+def test_the_steady_hitch_angle_drives_the_circle_in_the_models_kinematics() -> None:
+    d1, d2 = 0.5, 1.3
+    assert steady_hitch_angle(d1, d2, 0.0) == 0.0
+    for kappa in (1 / 2.3, -1 / 5.0, 1 / 40.0):
+        beta = steady_hitch_angle(d1, d2, kappa)
+        radius = 1.0 / abs(kappa)
+        rear_axle = math.sqrt(radius**2 + d2**2 - d1**2)  # its distance from the centre
+        # theta_t' = theta_r' = omega: v_r sin(beta) = omega (d2 + d1 cos(beta)), v_r = omega R_A
+        assert rear_axle * math.sin(abs(beta)) == pytest.approx(d2 + d1 * math.cos(beta), abs=1e-12)
+        assert math.copysign(1.0, beta) == math.copysign(1.0, kappa)
