@@ -52,8 +52,15 @@ def _max_abs(values: np.ndarray) -> float | None:
     return float(np.max(np.abs(values))) if values.size else None
 
 
-def errors(reference: ReferencePath, time: np.ndarray, trailer_xy: np.ndarray) -> dict:
-    """Per-sample errors for every logged sample inside the reference's time span."""
+def errors(
+    reference: ReferencePath,
+    time: np.ndarray,
+    trailer_xy: np.ndarray,
+    lead_in: np.ndarray | None = None,
+) -> dict:
+    """Per-sample errors for every logged sample inside the reference's time span. After a
+    lead-in (`lead_in`, see joined_index) the path-following search starts afresh where the
+    lead-in ends (the path start), not where the vehicle first stood near the path."""
     time = np.asarray(time, dtype=float)
     xy = np.asarray(trailer_xy, dtype=float)
     if time.ndim != 1 or xy.shape != (len(time), 2):
@@ -62,7 +69,7 @@ def errors(reference: ReferencePath, time: np.ndarray, trailer_xy: np.ndarray) -
         raise ValueError("logged time / positions contain non-finite values")
     k = np.rint(time / reference.Ts).astype(int)
     inside = (k >= 0) & (k < len(reference))
-    near_all = reference.follow(xy) if len(xy) else {"s": xy[:, 0], "cross": xy[:, 0], "label": []}
+    near_all = _follow(reference, xy, _lead_in_end(lead_in))
     near = {key: np.asarray(v)[inside] for key, v in near_all.items()}
     # the reference sample at the same path position (not time): mid-row by where, not when
     at = np.clip(np.searchsorted(reference.s, np.asarray(near_all["s"])), 0, len(reference) - 1)
@@ -83,13 +90,26 @@ def errors(reference: ReferencePath, time: np.ndarray, trailer_xy: np.ndarray) -
     }
 
 
+def _lead_in_end(lead_in: np.ndarray | None) -> int:
+    """The first sample past the lead-in (0: none)."""
+    if lead_in is None or not np.any(lead_in):
+        return 0
+    return int(np.flatnonzero(lead_in)[-1]) + 1
+
+
+def _follow(reference: ReferencePath, xy: np.ndarray, after: int) -> dict:
+    """ReferencePath.follow, restarted at sample `after` (the lead-in and the path apart)."""
+    parts = [reference.follow(part) for part in (xy[:after], xy[after:]) if len(part)]
+    if not parts:
+        return {"s": xy[:, 0], "cross": xy[:, 0], "label": np.array([], dtype=str)}
+    return {key: np.concatenate([part[key] for part in parts]) for key in ("s", "cross", "label")}
+
+
 def joined_index(cross: np.ndarray, lead_in: np.ndarray | None = None) -> int:
     """First sample within COVER_RADIUS of its own progress point (len if never) and past the
     lead-in (`lead_in`: True while the controller drives its approach): before it, an approach
     from an off-path start - which may begin on the path start, facing away."""
-    after = 0
-    if lead_in is not None and np.any(lead_in):
-        after = int(np.flatnonzero(lead_in)[-1]) + 1
+    after = _lead_in_end(lead_in)
     hits = np.flatnonzero(np.abs(cross[after:]) <= COVER_RADIUS)
     return after + int(hits[0]) if hits.size else len(cross)
 
@@ -131,7 +151,7 @@ def tracking_metrics(
     stop_s: float = 3.0,
     lead_in: np.ndarray | None = None,
 ) -> dict:
-    e = errors(reference, time, trailer_xy)
+    e = errors(reference, time, trailer_xy, lead_in)
     xy = np.asarray(trailer_xy, dtype=float)
     missed, completed = coverage(reference, xy) if len(xy) else (float(reference.s[-1]), 0.0)
     straight, turn = e["label"] == STRAIGHT, e["label"] == TURN

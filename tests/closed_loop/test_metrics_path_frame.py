@@ -172,3 +172,22 @@ def test_turn_errors_are_not_straight_errors_in_the_world_frame() -> None:
 def test_positions_with_three_columns_are_refused() -> None:
     with pytest.raises(ValueError, match="need time"):
         compute_metrics(REF, REF.t, np.zeros((len(REF), 3)), np.ones(len(REF)), 0, 1)
+
+
+def test_after_a_lead_in_from_inside_the_path_the_path_is_measured_from_its_start() -> None:
+    """The vehicle stands in the turn (s = 12 m), takes a lead-in far round to the path start
+    (3 m below the row), then drives the whole path with a 0.25 m bump at s = 5 m: that bump is
+    the cross-track (the metric's search restarts where the lead-in ends, not where the vehicle
+    first stood near the path, which left the first row unmeasured)."""
+    start = int(np.searchsorted(REF.s, 12.0))
+    lead = np.vstack(
+        [REF.xy[start], *np.linspace([14.0, -3.0], [0.0, -3.0], 40), [-1.0, -1.0], [-0.5, -0.5]]
+    )
+    xy = np.vstack([lead, REF.xy])
+    xy[len(lead) + 50, 1] += 0.25  # s = 5 m, mid-row
+    time = np.arange(len(xy)) * REF.Ts
+    lead_in = np.arange(len(xy)) < len(lead)
+    path = _path(xy, time, lead_in=lead_in)
+    assert path["joined_s"] == pytest.approx(len(lead) * REF.Ts)
+    assert path["cross_track_straight_mid_max"] == pytest.approx(0.25, abs=1e-9)
+    assert path["missed_m"] == 0.0
