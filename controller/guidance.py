@@ -46,9 +46,6 @@ ANGLE_LIMIT = math.pi / 2  # rad; |gamma|, |beta|, |phi| at or beyond this are n
 
 MODE_NMPC, MODE_FALLBACK, MODE_STOP = "nmpc", "fallback", "stop"
 BETA, BETA_MARGIN = 4, math.radians(5.0)  # a plant beta this far beyond beta_max is stopped
-PROGRESS_BACK = 0.5  # m; the measured progress may fall back this much (noise, settling)
-PROGRESS_AHEAD = 0.1  # m; with PROGRESS_GAIN x the distance moved: how far progress may advance
-PROGRESS_GAIN = 1.5  # projection speed / point speed, inside a curve (R / (R - offset))
 ON_PATH_M, ON_PATH_DEG = 0.3, 10.0  # a start this close to the path start needs no approach
 CURVE_KAPPA = 0.01  # 1/m; a join where the path curves more needs the curve's hitch angle
 APPROACH_MAX_M = 60.0  # farther from the path start: refuse (controlled stop naming why)
@@ -301,16 +298,9 @@ class Guidance:
                 return _failed(f"refused: {refusal}", N)
         path = self.path
         assert path is not None
-        if self.progress is None:  # first engagement: where it joins (the lead-in starts at 0)
-            lo = self._entry
-            hi = min(path.length, lo + PROGRESS_AHEAD)
-        else:  # never ahead of what the point could have covered: a far point cannot skip
-            moved = float(np.linalg.norm(z[:2] - self._last_point))
-            lo = max(0.0, self.progress - PROGRESS_BACK)
-            hi = min(path.length, self.progress + PROGRESS_GAIN * moved + PROGRESS_AHEAD)
+        # first engagement: where it joins (the lead-in starts at 0)
+        s0, _ = path.advance(z[:2], self.progress, self._last_point, self._entry)
         self._last_point = z[:2].copy()
-        s0, _ = path.project(z[:2], lo, hi)
-        s0 = max(s0, self.progress or 0.0)  # progress never goes back: no lap twice
         self.progress = s0
         if self._s_plan is None:
             s_bar = s0 + np.arange(N + 1) * Ts * float(path.speed_cap(s0))

@@ -15,6 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 NR = 6  # per-node path parameters: x, y, yaw, curvature, s_bar, speed cap
+PROGRESS_BACK = 0.5  # m; the measured progress may fall back this much (noise, settling)
+PROGRESS_AHEAD = 0.1  # m; with PROGRESS_GAIN x the distance moved: how far progress may advance
+PROGRESS_GAIN = 1.5  # projection speed / point speed, inside a curve (R / (R - offset))
 BRAKE_DECEL = 0.3  # m/s^2; the speed cap brakes this gently ahead of a slower part and the end
 SLOW_HOLD_M = 4.0  # m; the cap rises only this far past a slower part (the vehicle has left it)
 MIN_STEP = 1e-9  # m; repeated samples (a stationary reference) add no length
@@ -86,6 +89,23 @@ class PathTable:
         j = int(np.argmin(dist))
         s = self.s[lo + j] + t[j] * (self.s[lo + j + 1] - self.s[lo + j])
         return float(np.clip(s, s_lo, s_hi)), float(dist[j])
+
+    def advance(
+        self, point: np.ndarray, progress: float | None, last_point: np.ndarray, entry: float = 0.0
+    ) -> tuple[float, float]:
+        """The next progress of a driven point and its distance from the path: projected near the
+        previous progress, never ahead of what the point could have covered since `last_point`
+        (a far point cannot skip), never backwards (no lap twice). First call (`progress` None):
+        from `entry`."""
+        if progress is None:
+            lo = entry
+            hi = min(self.length, lo + PROGRESS_AHEAD)
+        else:
+            moved = float(np.linalg.norm(point - last_point))
+            lo = max(0.0, progress - PROGRESS_BACK)
+            hi = min(self.length, progress + PROGRESS_GAIN * moved + PROGRESS_AHEAD)
+        s, distance = self.project(point, lo, hi)
+        return max(s, progress or 0.0), distance
 
     def first_entry(
         self, point: np.ndarray, heading: float, radius: float, max_heading: float

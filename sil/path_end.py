@@ -18,7 +18,6 @@ from sil.closed_loop import STANDING_S, STANDING_V
 
 END_M = 0.05  # m; progress this close to the path length is the end (closed-loop's test)
 NEAR_M = 0.5  # m; and the point must stand this close to the path (the coverage radius)
-BACK_M, AHEAD_M, GAIN = 0.5, 0.1, 1.5  # the guidance's projection window (controller/guidance.py)
 
 
 class PathEnd:
@@ -50,14 +49,6 @@ class PathEnd:
         return self._standing_steps * self.Ts >= STANDING_S - 1e-9
 
     def _follow(self, point: np.ndarray) -> float:
-        path = self.path
-        if self.progress is None:
-            lo, hi = 0.0, AHEAD_M
-        else:
-            moved = float(np.linalg.norm(point - self._last))
-            lo = max(0.0, self.progress - BACK_M)
-            hi = min(path.length, self.progress + GAIN * moved + AHEAD_M)
+        self.progress, distance = self.path.advance(point, self.progress, self._last)
         self._last = point
-        s, distance = path.project(point, lo, hi)
-        self.progress = max(s, self.progress or 0.0)
         return distance
