@@ -23,27 +23,31 @@ from scenario import load_scenario
 from sil.metrics import compute_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))  # the field file is shared with the tests
+from field_toml import rectangle_field  # noqa: E402
+
 CLI = [sys.executable, "-m", "sil.cli", "closed-loop", "--solver", "fast"]
 
 # Near the tightest semicircle the scenario engine accepts (R = 2.4 m; below 2.3 m it refuses).
-TIGHT_FIELD = """name = "tight-turns"
-description = "5 rows x 40 m, 4.8 m apart: R = 2.4 m semicircles, near the feasible 2.3 m"
-[field]
-polygon = [[0.0, -2.4], [40.0, -2.4], [40.0, 21.6], [0.0, 21.6]]
-crs = "local"
-headland_width = 0.0
-[path]
-working_width = 4.8
-row_angle_deg = 0.0
-turn = "semicircle"
-v_straight = 1.92
-v_turn = 1.3
-"""
-TIGHTER_FIELD = (  # the issue's R = 1 m turns: refused by the scenario engine
-    TIGHT_FIELD.replace("4.6", "2.0")
-    .replace("20.7", "9.0")
-    .replace("-2.3", "-1.0")
-    .replace("R = 2.3 m semicircles, the vehicle's feasible minimum", "R = 1 m semicircles")
+TIGHT_FIELD = rectangle_field(
+    "tight-turns",
+    length=40.0,
+    rows=5,
+    working_width=4.8,
+    description="5 rows x 40 m, 4.8 m apart: R = 2.4 m semicircles, near the feasible 2.3 m",
+    turn="semicircle",
+    v_straight=1.92,
+    v_turn=1.3,
+)
+TIGHTER_FIELD = rectangle_field(  # the issue's R = 1 m turns: refused by the scenario engine
+    "tight-turns-r1",
+    length=40.0,
+    rows=5,
+    working_width=2.0,
+    description="5 rows x 40 m, 2 m apart: R = 1 m semicircles",
+    turn="semicircle",
+    v_straight=1.92,
+    v_turn=1.3,
 )
 
 CASES: dict[str, list[str]] = {

@@ -149,14 +149,18 @@ def test_after_a_re_engage_speed_rises_at_v_f_accel_either_way(v_f: float) -> No
     assert [b - a for a, b in itertools.pairwise(speeds)] == pytest.approx([step] * 3, abs=1e-9)
 
 
-def test_a_falling_command_after_a_re_engage_is_followed_at_once() -> None:
+@pytest.mark.parametrize("lower", [0.0, 0.05])  # a stop; a smaller speed of the same sign
+def test_a_falling_command_while_ramping_is_followed_at_once_and_ends_the_ramp(
+    lower: float,
+) -> None:
     rules, s = _reengaged(1.5)
     rules.update(s.t)
     s.send("engaged", 1.5)
-    rising = rules.update(s.t).v_f
-    assert 0 < rising < 1.0  # still ramping
-    s.send("engaged", 0.0)  # stop: no ramp down at the rise rate
-    assert rules.update(s.t).v_f == 0.0
+    assert 0.1 < rules.update(s.t).v_f < 1.0  # still ramping, above the lower command
+    s.send("engaged", lower)
+    assert rules.update(s.t).v_f == lower  # no ramp down at the rise rate
+    s.send("engaged", 1.2)
+    assert rules.update(s.t).v_f == 1.2  # the ramp is over: a later rise is the command's own
 
 
 def test_a_reversal_while_ramping_is_a_rise_from_the_applied_speed() -> None:
@@ -175,17 +179,6 @@ def test_a_reversal_while_ramping_is_a_rise_from_the_applied_speed() -> None:
 def test_random_tokens_are_not_all_odd_or_all_even() -> None:
     tokens = [EcuRules().session_token for _ in range(64)]
     assert {t % 2 for t in tokens} == {0, 1}  # one parity in 64 draws: probability 2^-63
-
-
-def test_once_the_command_falls_the_re_engage_ramp_is_over_and_a_rise_is_followed() -> None:
-    rules, s = _reengaged(1.5)
-    rules.update(s.t)
-    s.send("engaged", 1.5)
-    assert 0 < rules.update(s.t).v_f < 1.0  # ramping
-    s.send("engaged", 0.0)
-    assert rules.update(s.t).v_f == 0.0  # the ramp ends: the command is reached
-    s.send("engaged", 1.2)
-    assert rules.update(s.t).v_f == 1.2  # a later rise is the command's own: no ramp
 
 
 def test_the_config_and_the_output_are_frozen() -> None:
@@ -229,15 +222,6 @@ def test_a_re_engage_commanding_standstill_at_rest_stays_at_rest() -> None:
     for _ in range(3):
         assert rules.update(s.t).v_f == 0.0
         s.send("engaged", 0.0)
-
-
-def test_a_smaller_command_of_the_same_sign_while_ramping_is_followed_at_once() -> None:
-    rules, s = _reengaged(1.5)
-    rules.update(s.t)
-    s.send("engaged", 1.5)
-    assert 0.1 < rules.update(s.t).v_f < 1.0  # ramping
-    s.send("engaged", 0.05)
-    assert rules.update(s.t).v_f == 0.05
 
 
 def test_armed_as_the_very_first_frame_is_a_sequence_error() -> None:

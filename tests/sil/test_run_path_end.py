@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from field_toml import rectangle_field
 
 from controller.config import NmpcConfig
 from controller.model import STATE_NAMES
@@ -19,15 +20,7 @@ from sil.runner import RunConfig, run_sil
 
 TS = 0.1
 ROW = sample_path([Line(np.array([0.0, 0.0]), np.array([10.0, 0.0]), 1.0)], TS)
-ONE_ROW = """name = "one-short-row"
-[field]
-polygon = [[0.0, -2.0], [8.0, -2.0], [8.0, 2.0], [0.0, 2.0]]
-crs = "local"
-headland_width = 0.0
-[path]
-working_width = 4.0
-row_angle_deg = 0.0
-"""
+ONE_ROW = rectangle_field("one-short-row", length=8.0, rows=1, working_width=4.0)
 
 
 def _drive(end: PathEnd, xs: np.ndarray, y: float = 0.0) -> list[bool]:
