@@ -13,7 +13,7 @@ from link_frames import CODEC, EcuFrames, commands_in, session_core
 from contract import Command
 from gateway.core import CoreConfig, GatewayCore
 from gateway.e2e import profile2_crc
-from gateway.frames import ArticulatedState
+from gateway.frames import NO_SESSION, ArticulatedState, GuidanceCommand, SpeedCommand
 
 STATE_RAW = {
     "AliveCounter": 3,
@@ -129,3 +129,110 @@ def test_every_core_option_is_accepted_at_its_limits_and_refused_beyond(name: st
     for value in refused:
         with pytest.raises(ValueError, match=name):
             CoreConfig(**{name: value})
+
+
+def _iso(emission: object) -> dict[str, object]:
+    frames = [CODEC.decode(m) for m in emission.messages]  # type: ignore[attr-defined]
+    return {type(f).__name__: f for f in frames if isinstance(f, SpeedCommand | GuidanceCommand)}
+
+
+def test_only_engaged_cycles_carry_the_command_in_frames_and_iso_speed() -> None:
+    """ISO frames every cycle: off and armed carry no command and 0 m/s, engaged both."""
+    core = session_core(CoreConfig(iso_cycle_s=0.05))
+    core.set_alive(0.0, True)
+    core.on_command(0.0, Command(seq=1, t=0.0, u=(0.5, 0.0, 0.0)), lockstep=False)
+    emissions = [core.cycle(0.05 * i) for i in range(3)]
+    assert [e.command_seq for e in emissions] == [None, None, 1]
+    speeds = [_iso(e)["SpeedCommand"] for e in emissions]
+    assert [s.speed for s in speeds] == pytest.approx([0.0, 0.0, 0.5], abs=1e-3)
+    assert speeds[2].direction == "forward"  # 0.5 m/s: forward (not "below 1 m/s")
+
+
+def test_the_first_gsc_before_any_command_asks_for_no_curvature() -> None:
+    assert _iso(session_core().cycle(0.0))["GuidanceCommand"].curvature == 0.0
+
+
+def test_stale_off_frames_in_lockstep_keep_the_iso_frames_going() -> None:
+    core = session_core()
+    core.set_alive(0.0, True)
+    core.on_command(0.0, Command(seq=1, t=0.0, u=(1.0, 0.0, 0.0)), lockstep=True)
+    stale = core.on_tick(0.5)
+    assert [f.mode for f in commands_in(stale)] == ["off"]
+    assert _iso(stale)["SpeedCommand"].speed == 0.0
+
+
+def test_a_command_not_clamped_is_never_counted_as_clamped() -> None:
+    core = session_core()
+    core.set_alive(0.0, True)
+    core.on_command(0.0, Command(seq=1, t=0.0, u=(1.0, 0.0, 0.0)), lockstep=False)
+    assert [core.cycle(0.05 * i).command_seq for i in range(4)][-1] == 1
+    assert core.counts.clamped == 0
+
+
+def test_a_command_exactly_the_timeout_old_is_accepted_and_one_value_more_is_refused() -> None:
+    core = session_core()
+    core.set_alive(0.0, True)
+    core.on_command(1.0, Command(seq=1, t=1.0 - 0.2, u=(1.0, 0.0, 0.0)), lockstep=True)
+    assert core.counts.commands_rejected == 0 and core.counts.commands_received == 1
+    core.on_command(1.0, Command(seq=2, t=1.0, u=(1.0, 0.0, 0.0, 0.0)), lockstep=True)
+    assert core.counts.commands_rejected == 1 and "non-finite inputs" in core.last_error
+
+
+def test_ecu_status_numbers_each_report_once() -> None:
+    ecu = EcuFrames()
+    core = session_core(ecu=ecu)
+    assert [core.on_frame(0.01 * i, ecu.state("off")).seq for i in range(1, 4)] == [1, 2, 3]
+
+
+def _state(counter: int) -> can.Message:
+    return CODEC.encode(ArticulatedState("off", "none", 0.0, 0.0, 0.0, counter=counter)).message
+
+
+def test_the_first_session_does_not_resync_the_state_counter() -> None:
+    """An ECU's state frame heard before its session: the session's arrival is not a restart,
+    so the state counter repeated after it is still a repeat."""
+    core = GatewayCore(CoreConfig(ecu_timeout_s=5.0))
+    core.on_frame(0.0, _state(0))
+    core.on_frame(0.01, EcuFrames().session())
+    core.on_frame(0.02, _state(0))
+    assert core.counts.state_rejected == 1 and "repeated" in core.last_error
+
+
+def test_a_restarted_ecu_with_a_smaller_token_starts_its_counters_afresh() -> None:
+    old = EcuFrames(token=0x5EED1234)
+    core = session_core(ecu=old)
+    for i in range(1, 6):
+        old.report(core, 0.01 * i, "off")
+    new = EcuFrames(token=0x1000)  # counters from 0 again
+    core.on_frame(0.1, new.session())
+    assert core.session == 0x1000 and core.counts.state_rejected == 0
+    assert core.on_frame(0.11, new.state("off")) is not None
+
+
+def test_state_counters_run_on_across_a_gap_of_exactly_the_ecu_timeout() -> None:
+    core = session_core(CoreConfig(ecu_timeout_s=0.5))
+    core.on_frame(0.0, _state(0))
+    core.on_frame(0.5, _state(0))  # the ECU still counts as heard: its counter must move on
+    assert core.counts.state_rejected == 1 and "repeated" in core.last_error
+
+
+def test_after_a_new_run_the_ecu_timeout_counts_from_the_new_clock() -> None:
+    core = session_core(CoreConfig(ecu_timeout_s=0.5))
+    core.new_run(10.0)  # the new run's clock: the ECU was heard "now"
+    core.cycle(10.3)
+    assert core.session != NO_SESSION
+    core.cycle(10.6)
+    assert core.session == NO_SESSION and core.counts.ecu_timeouts == 1
+
+
+@pytest.mark.parametrize("auto", [False, True])
+def test_an_ecu_off_while_engaged_logs_what_the_gateway_does(auto: bool, caplog) -> None:
+    ecu = EcuFrames()
+    core = session_core(CoreConfig(ecu_timeout_s=0.3, auto_reengage=auto), ecu=ecu)
+    core.set_alive(0.0, True)
+    core.on_command(0.0, Command(seq=1, t=0.0, u=(1.0, 0.0, 0.0)), lockstep=True)
+    ecu.report(core, 0.2)
+    with caplog.at_level(logging.WARNING, logger="gateway.core"):
+        ecu.report(core, 0.4, "off")
+    expected = "engage sequence restarted" if auto else "off held"
+    assert f"ECU reports off (none) while engaged: {expected}" in caplog.text
