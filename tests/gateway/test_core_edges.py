@@ -236,3 +236,12 @@ def test_an_ecu_off_while_engaged_logs_what_the_gateway_does(auto: bool, caplog)
         ecu.report(core, 0.4, "off")
     expected = "engage sequence restarted" if auto else "off held"
     assert f"ECU reports off (none) while engaged: {expected}" in caplog.text
+
+
+def test_a_new_run_sends_one_off_frame_and_forgets_the_ecus_counters() -> None:
+    core = session_core()
+    core.on_frame(0.0, _state(0))
+    emission = core.new_run(0.1)
+    assert [f.mode for f in commands_in(emission)] == ["off"] and len(emission.messages) == 1
+    core.on_frame(0.1, _state(0))  # the counter starts afresh: not a repeat
+    assert core.counts.state_rejected == 0
