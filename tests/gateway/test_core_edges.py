@@ -245,3 +245,134 @@ def test_a_new_run_sends_one_off_frame_and_forgets_the_ecus_counters() -> None:
     assert [f.mode for f in commands_in(emission)] == ["off"] and len(emission.messages) == 1
     core.on_frame(0.1, _state(0))  # the counter starts afresh: not a repeat
     assert core.counts.state_rejected == 0
+
+
+def test_a_fresh_core_counts_every_link_counter_at_0_and_its_emissions_are_frozen() -> None:
+    core = GatewayCore()
+    counts = core.counts.as_dict()
+    assert len(counts) == 13 and set(counts.values()) == {0}
+    emission = core.cycle(0.0)
+    with pytest.raises(AttributeError):
+        emission.command_seq = 3  # type: ignore[misc]
+
+
+def test_the_mssc_speed_limit_is_2_5_m_s_by_default() -> None:
+    assert _iso(session_core().cycle(0.0))["SpeedCommand"].limit == pytest.approx(2.5, abs=1e-3)
+
+
+def test_only_a_lost_token_sends_off_and_only_the_articulated_cmd() -> None:
+    core = session_core()
+    assert core.set_alive(0.0, False).messages == ()  # never alive: nothing was lost
+    assert core.set_alive(0.0, True).messages == ()
+    assert core.set_alive(0.01, True).messages == ()  # still alive
+    lost = core.set_alive(0.02, False)
+    assert len(lost.messages) == 1
+    assert [(f.mode, f.stop_reason) for f in commands_in(lost)] == [("off", "controller_lost")]
+
+
+def test_a_command_of_two_values_is_refused() -> None:
+    core = session_core()
+    core.set_alive(0.0, True)
+    core.on_command(0.0, Command(seq=1, t=0.0, u=(1.0, 0.0)), lockstep=True)
+    assert core.counts.commands_rejected == 1
+
+
+def test_a_late_lockstep_command_ages_from_its_own_time_not_its_arrival() -> None:
+    core = session_core()
+    core.set_alive(0.0, True)
+    core.on_command(1.0, Command(seq=1, t=0.85, u=(1.0, 0.0, 0.0)), lockstep=True)
+    assert commands_in(core.on_tick(1.0)) == []  # fresh
+    assert [f.mode for f in commands_in(core.on_tick(1.1))] == ["off"]  # 0.25 s after t
+
+
+def test_without_an_ecu_session_off_frames_flow_on_every_tick_of_a_fresh_stream() -> None:
+    core = GatewayCore()
+    core.set_alive(0.0, True)
+    core.on_command(0.0, Command(seq=1, t=0.0, u=(1.0, 0.0, 0.0)), lockstep=True)
+    assert [f.mode for f in commands_in(core.on_tick(0.1), 0)] == ["off"]
+
+
+@pytest.mark.parametrize(("now", "t"), [(0.04, 0.04), (-0.5, 0.0)])
+def test_ecu_status_time_is_the_reception_time_never_negative(now: float, t: float) -> None:
+    ecu = EcuFrames()
+    core = session_core(ecu=ecu)
+    assert core.on_frame(now, ecu.state("off")).t == t
+
+
+def test_alive_counters_run_0_to_15_and_the_emission_names_the_last_one() -> None:
+    core = session_core()
+    counters, named = [], []
+    for i in range(20):
+        emission = core.cycle(0.05 * i)
+        counters += [f.counter for f in commands_in(emission)]
+        named.append(emission.cmd_counter)
+    assert counters == [*range(16), *range(4)] and named == counters
+
+
+def test_off_cycles_tell_the_mssc_forward_at_standstill() -> None:
+    speed = _iso(session_core().cycle(0.0))["SpeedCommand"]
+    assert (speed.speed, speed.direction) == (0.0, "forward")
+
+
+def _engaged_core(ecu: EcuFrames, **config: object) -> GatewayCore:
+    core = session_core(CoreConfig(ecu_timeout_s=0.3, **config), ecu=ecu)  # type: ignore[arg-type]
+    core.set_alive(0.0, True)
+    core.on_command(0.0, Command(seq=1, t=0.0, u=(1.0, 0.0, 0.0)), lockstep=True)
+    return core
+
+
+def test_an_ecu_reporting_armed_while_engaged_has_disengaged() -> None:
+    ecu = EcuFrames()
+    core = _engaged_core(ecu)
+    ecu.report(core, 0.2)
+    ecu.report(core, 0.4, "armed")
+    assert core.sequencer.held
+
+
+def test_a_held_off_ends_only_when_the_ecu_reports_off() -> None:
+    ecu = EcuFrames()
+    core = _engaged_core(ecu)
+    ecu.report(core, 0.2)
+    ecu.report(core, 0.4, "fault", "bad_crc")
+    assert core.sequencer.held
+    for t, state in ((0.5, "armed"), (0.6, "engaged")):
+        ecu.report(core, t, state)  # not off: the hold stays
+        assert core.sequencer.held, state
+    ecu.report(core, 0.7, "off")
+    assert not core.sequencer.held and core.counts.reengages == 1
+
+
+def test_auto_reengage_counts_each_restart_once() -> None:
+    ecu = EcuFrames()
+    core = _engaged_core(ecu, auto_reengage=True)
+    ecu.report(core, 0.2)
+    ecu.report(core, 0.4, "off")
+    assert core.counts.reengages == 1 and not core.sequencer.held
+
+
+def test_after_a_silence_longer_than_the_ecu_timeout_the_counters_start_afresh() -> None:
+    core = session_core(CoreConfig(ecu_timeout_s=0.5))
+    core.on_frame(0.0, _state(0))
+    core.on_frame(0.7, _state(0))  # 0.7 s silent: the ECU (or its restart) counts afresh
+    assert core.counts.state_rejected == 0
+
+
+@pytest.mark.parametrize(("state", "steer"), [("engaged", True), ("armed", False)])
+def test_the_gsc_asks_to_steer_only_while_the_ecu_reports_engaged(state: str, steer: bool) -> None:
+    ecu = EcuFrames()
+    core = session_core(CoreConfig(iso_cycle_s=0.05), ecu=ecu)
+    core.set_alive(0.0, True)
+    core.on_command(0.0, Command(seq=1, t=0.0, u=(1.0, 0.0, 0.0)), lockstep=False)
+    ecu.report(core, 0.0, state)
+    gsc = [_iso(core.cycle(0.05 * i))["GuidanceCommand"] for i in range(3)][-1]
+    assert gsc.intended_to_steer is steer
+
+
+def test_an_armed_ecu_showing_an_old_exit_code_is_no_pending_fault() -> None:
+    """Only fault, or off with a fault's exit code, blocks an engage sequence."""
+    ecu = EcuFrames()
+    core = session_core(ecu=ecu)
+    ecu.report(core, 0.0, "armed", "bad_crc")
+    core.set_alive(0.0, True)
+    emission = core.on_command(0.0, Command(seq=1, t=0.0, u=(1.0, 0.0, 0.0)), lockstep=True)
+    assert [f.mode for f in commands_in(emission)] == ["off", "armed", "engaged"]
