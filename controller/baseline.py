@@ -13,6 +13,7 @@ import casadi as ca
 import numpy as np
 
 from controller.config import NmpcConfig
+from controller.model import NX as NX_VEHICLE
 from controller.ocp import (
     GAMMA,
     PHI,
@@ -205,8 +206,8 @@ class BaselineSolver:
         nodes = np.zeros((N + 1, NX))
         if self.config.reference == "path":  # x, y, yaw and s_bar of the path window
             nodes[:, :3], nodes[:, PROGRESS] = x_ref[:, :3], x_ref[:, 4]
-        else:
-            nodes[:, : x_ref.shape[1]] = x_ref
+        else:  # the vehicle states (a speed feedforward's v_ref column is no state)
+            nodes[:, :NX_VEHICLE] = x_ref[:, :NX_VEHICLE]
         if self.config.lagged:  # the servos at rest on the reference angles
             lag = lag_index(self.config)
             nodes[:, lag], nodes[:, lag + 1] = nodes[:, GAMMA], nodes[:, PHI]

@@ -51,6 +51,10 @@ class NmpcConfig:
     # The plant's servo lags (tau_gamma, tau_phi, tau_v in s) in the NMPC's own model: any > 0
     # adds the states [gamma_cmd, phi_cmd, v_act] after the others; all 0 = the paper's model.
     lags: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # Time formulation: v_f penalised against the reference's own front speed at each node,
+    # (u - u_ref)' R (u - u_ref) with u_ref = (v_ref, 0, 0) (controller/steady_turn.py); False:
+    # the paper's u' R u (u_ref = 0), whose speed cost makes the vehicle lag and slow early.
+    speed_feedforward: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, VehicleParams):
@@ -91,6 +95,15 @@ class NmpcConfig:
         ):
             raise ValueError("NmpcConfig.obstacles must be a tuple of Ellipse")
         _check_lags(self.lags)
+        if not isinstance(self.speed_feedforward, bool):
+            raise ValueError(
+                f"NmpcConfig.speed_feedforward must be a bool, got {self.speed_feedforward!r}"
+            )
+        if self.speed_feedforward and self.reference == "path":
+            raise ValueError(
+                "NmpcConfig.speed_feedforward is for the time formulation (reference='time'); "
+                "the path formulation has its own speed target"
+            )
         if (
             not isinstance(self.max_iter, int)
             or isinstance(self.max_iter, bool)

@@ -31,6 +31,7 @@ from controller.ocp import GAMMA, LAG_STATES, PHI, lag_index, ocp_arrays, refere
 from controller.path_table import PathTable
 from controller.reference import Line, ReferencePath, sample_path
 from controller.solver_api import NmpcSolver, SolveResult
+from controller.steady_turn import front_speed_reference, steady_hitch_angle
 
 log = logging.getLogger(__name__)
 
@@ -113,6 +114,12 @@ class Guidance:
         if not np.all(np.isfinite(states)):
             raise ValueError("reference contains non-finite values")
         self.reference = states
+        # the front speed each sample needs (time formulation with speed_feedforward)
+        self._v_ref = (
+            front_speed_reference(states, config.Ts, config.vehicle, config.model)
+            if config.speed_feedforward
+            else None
+        )
         self.path = PathTable.from_states(states, config.Ts) if config.reference == "path" else None
         self._field_path = self.path
         self.solver = solver if solver is not None else make_solver(config)
@@ -179,6 +186,8 @@ class Guidance:
             window = reference_window(self.reference, int(t), self.config.N)
             if slide is not None:
                 window = _slid(window, slide, self.config.Ts)
+            if self._v_ref is not None:
+                window = np.column_stack([window, _speed_window(self._v_ref, int(t), len(window))])
             z[2] += 2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))  # path's branch
             result = self._solve(np.concatenate([z, lag]), window, self.u_last.copy())
         else:
@@ -440,6 +449,11 @@ def _slid(window: np.ndarray, drift: np.ndarray, Ts: float) -> np.ndarray:
     return shifted
 
 
+def _speed_window(v_ref: np.ndarray, t: int, nodes: int) -> np.ndarray:
+    """v_ref of the window's nodes, indexed like reference_window (past the end: the last, 0)."""
+    return v_ref[np.minimum(np.arange(t, t + nodes), len(v_ref) - 1)]
+
+
 def _rate_limited(target: np.ndarray, last: np.ndarray, du_max: np.ndarray) -> np.ndarray:
     return last + np.clip(target - last, -du_max, du_max)
 
@@ -485,14 +499,3 @@ def validate_input(u: np.ndarray, name: str = "u") -> np.ndarray:
     if arr.shape != (NU,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be {NU} finite numbers [v_f, omega1, omega2], got {u!r}")
     return arr
-
-
-def steady_hitch_angle(d1: float, d2: float, kappa: float) -> float:
-    """The hitch angle beta of a trailer whose axle drives a circle of curvature kappa (sign of
-    kappa, + left), rear body hitched d1 behind its axle: atan(d2 / R) + asin(d1 / |OH|), with
-    the hitch at |OH| = sqrt(R^2 + d2^2) from the centre. 0 on a straight."""
-    if kappa == 0.0:
-        return 0.0
-    radius = 1.0 / abs(kappa)
-    hitch = math.hypot(radius, d2)
-    return math.copysign(math.atan(d2 / radius) + math.asin(min(1.0, d1 / hitch)), kappa)

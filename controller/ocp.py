@@ -2,7 +2,9 @@
 
 Two formulations (NmpcConfig.reference):
 - "time", paper §4 as the authors coded it: stage cost (x - x_ref)' Q (x - x_ref) + u' R u
-  (u_ref = 0) against the reference sample t + i at node i, terminal cost with P.
+  (u_ref = 0) against the reference sample t + i at node i, terminal cost with P. With
+  speed_feedforward, u_ref = (v_ref, 0, 0): each node's reference row carries the front speed
+  v_ref the reference needs there (a seventh column, controller/steady_turn.py).
 - "path" (model-predictive contouring): the state gains the progress s along the path, the input
   its rate v_s. Each node gets the path linearised at a guessed progress s_bar (point, yaw,
   curvature, speed cap; controller/path_table.py); the cost penalises the contouring (lateral) and
@@ -51,7 +53,7 @@ def dims(config: NmpcConfig) -> tuple[int, int, int]:
     lag = LAG_STATES if config.lagged else 0
     if config.reference == "path":
         return NX + 1 + lag, NU + 1, NR
-    return NX + lag, NU, NX
+    return NX + lag, NU, NX + (1 if config.speed_feedforward else 0)
 
 
 def lag_index(config: NmpcConfig) -> int:
@@ -192,9 +194,17 @@ def stage_cost(config: NmpcConfig) -> ca.Function:
             + config.standstill_steer_weight * calm * ca.dot(omega, omega)
         )
     else:
-        e = _vehicle(config, x) - xr
-        cost = ca.dot(a.Q * e, e) + ca.dot(a.R * u, u)
+        e = _vehicle(config, x) - xr[:NX]
+        du = u - _input_reference(config, xr)
+        cost = ca.dot(a.Q * e, e) + ca.dot(a.R * du, du)
     return ca.Function("l", [x, xr, u], [cost], ["x", "x_ref", "u"], ["l"])
+
+
+def _input_reference(config: NmpcConfig, xr: ca.SX) -> ca.SX | ca.DM:
+    """u_ref of a time-formulation node: (v_ref, 0, 0) with speed_feedforward, else the paper's 0."""
+    if not config.speed_feedforward:
+        return ca.DM.zeros(NU)
+    return ca.vertcat(xr[NX], ca.DM.zeros(NU - 1))
 
 
 def _vehicle(config: NmpcConfig, x: ca.SX) -> ca.SX:
@@ -210,7 +220,7 @@ def terminal_cost(config: NmpcConfig) -> ca.Function:
     if config.reference == "path":
         cost = _path_state_cost(config, p, x, xr)
     else:
-        e = _vehicle(config, x) - xr
+        e = _vehicle(config, x) - xr[:NX]
         cost = ca.dot(p * e, e)
     return ca.Function("V", [x, xr], [cost], ["x", "x_ref"], ["V"])
 

@@ -41,6 +41,10 @@ class SensingConfig:
     # "steering" (tau_gamma, tau_phi: the ones that destabilise; the speed lag is left to
     # clock_delay_s) or "none" (the paper's model). See nmpc_config.
     nmpc_lags: str = "steering"
+    # The time formulation's speed feedforward (NmpcConfig.speed_feedforward): v_f penalised
+    # against the reference's own front speed, not against 0 (the paper's cost slows the vehicle
+    # at each turn entry). The path formulation has its own speed target: not applied there.
+    speed_feedforward: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.estimator, EstimatorConfig):
@@ -53,6 +57,8 @@ class SensingConfig:
             raise ValueError(f"sensing.clock_delay_s must be in [0, 10] s, got {c!r}")
         if not isinstance(self.compensate, bool):
             raise ValueError("sensing.compensate must be true or false")
+        if not isinstance(self.speed_feedforward, bool):
+            raise ValueError("sensing.speed_feedforward must be true or false")
         if self.nmpc_lags not in NMPC_LAGS:
             raise ValueError(
                 f"sensing.nmpc_lags must be one of {NMPC_LAGS}, got {self.nmpc_lags!r}"
@@ -60,7 +66,10 @@ class SensingConfig:
 
     def nmpc_config(self, nmpc: NmpcConfig) -> NmpcConfig:
         """The NMPC for this sensing: the estimator's servo lags (those nmpc_lags names) in its
-        model, the servo states from the estimate; "none": as given."""
+        model, the servo states from the estimate ("none": the paper's model), and the speed
+        feedforward in the time formulation if speed_feedforward."""
+        if self.speed_feedforward and nmpc.reference == "time":
+            nmpc = nmpc.updated(speed_feedforward=True)
         if self.nmpc_lags == "none":
             return nmpc
         lags = self.estimator.lags

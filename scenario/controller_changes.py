@@ -35,6 +35,7 @@ def controller_changes(scenario: Scenario, **overrides: object) -> dict[str, Any
         "v_max": config.v_max,
         "formulation": config.reference,
         "allow_reverse": config.allow_reverse,
+        "speed_feedforward": config.speed_feedforward,
         "vehicle": dataclasses.asdict(config.vehicle),
         "obstacles": [
             {**dataclasses.asdict(o), "bodies": list(o.bodies)} for o in config.obstacles

@@ -160,6 +160,8 @@ class Scenario:
             "reference": c.reference,
             "obstacles": obstacles,
         }
+        if c.speed_feedforward is not None:  # unset: the robust controller decides (sil.realism)
+            values["speed_feedforward"] = c.speed_feedforward
         values.update({k: v for k, v in overrides.items() if v is not None})
         return NmpcConfig().updated(**values)
 

@@ -99,6 +99,18 @@ class ControllerSection(Section):
     horizon: StrictInt = Field(60, ge=1, le=500)
     reference: Literal["time", "path"] = "path"  # paper-field states "time" (the paper's)
     v_max: Num = Field(2.0, gt=0.0)
+    # time formulation: v_f against the reference's own front speed (NmpcConfig.speed_feedforward);
+    # unset: on for the robust controller of a realistic scenario, off otherwise (the paper's)
+    speed_feedforward: StrictBool | None = None
+
+    @model_validator(mode="after")
+    def _feedforward_needs_time(self) -> ControllerSection:
+        if self.speed_feedforward and self.reference == "path":
+            raise ValueError(
+                "speed_feedforward = true is for reference = 'time' (the path formulation has "
+                "its own speed target)"
+            )
+        return self
 
 
 class RunSection(Section):

@@ -81,13 +81,17 @@ def realistic(
     angle_sigma: float = math.radians(0.1),
     hitch_sigma: float | None = math.radians(0.2),
     d2_plant: float | None = None,
+    speed_feedforward: bool = True,
 ) -> Realism:
     """The issue's profile by default: 100 ms latency in total (the ECU applies commands one
     100 ms cycle late), tau_gamma = tau_phi = 0.2 s, tau_v = 0.3 s, valves at 80 % of the NMPC's
     omega bound, RTK GNSS 1 cm at 1.5 m ahead of the joint on the front body, heading 0.1 deg,
     gamma/phi 0.1 deg, hitch 0.2 deg (None: no hitch sensor), 1 % CAN frame loss, plant d2 5 %
-    longer than the controller's."""
+    longer than the controller's. The robust controller: EKF, delay compensation, and, in the
+    time formulation, the speed feedforward with all three lags in the NMPC's model (without
+    the feedforward, or in the path formulation: the steering lags only, docs/realism.md)."""
     nmpc = nmpc or NmpcConfig()
+    feedforward = speed_feedforward and nmpc.reference == "time"
     angles = [AngleSensor("gamma", angle_sigma), AngleSensor("phi", angle_sigma)]
     if hitch_sigma is not None:
         angles.append(AngleSensor("beta", hitch_sigma))
@@ -123,6 +127,8 @@ def realistic(
             estimator,
             command_delay_s=actuators.delay_steps * nmpc.Ts,
             clock_delay_s=actuators.delay_steps * nmpc.Ts + lags.tau_v,
+            nmpc_lags="all" if feedforward else "steering",
+            speed_feedforward=speed_feedforward,
         ),
     )
 
@@ -147,7 +153,14 @@ def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
         angle_sigma=math.radians(sensors.noise_angle_deg),
         hitch_sigma=math.radians(hitch) if sensors.hitch_sensor else None,
         d2_plant=params["d2"],
+        speed_feedforward=_feedforward(scenario),
     )
+
+
+def _feedforward(scenario: Scenario) -> bool:
+    """`[controller] speed_feedforward`; unset: on for the robust controller."""
+    stated = scenario.spec.controller.speed_feedforward
+    return True if stated is None else stated
 
 
 def with_side_slope(base: Realism, drift: tuple[float, float], estimate: bool = True) -> Realism:

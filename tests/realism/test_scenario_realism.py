@@ -85,3 +85,54 @@ def test_hitch_keys(tmp_path: Path) -> None:
 def test_bad_realism_keys_are_refused(sensors: str, tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match="sensors"):
         Scenario.from_file(_file(tmp_path, "", sensors))
+
+
+def _with_controller(tmp_path: Path, scenario: str, controller: str) -> Path:
+    """A built-in scenario with these `[controller]` keys."""
+    base = load_scenario(scenario).resolved()
+    base.pop("controller", None)
+    path = tmp_path / "c.toml"
+    path.write_text(tomli_w.dumps(base) + f"\n[controller]\n{controller}\n")
+    return path
+
+
+def test_the_robust_controller_runs_the_speed_feedforward_with_all_lags() -> None:
+    """Time formulation: feedforward on and the speed lag modelled too; the path formulation (it
+    has its own speed target) and feedforward off keep the steering lags only."""
+    sensing = realistic(NMPC).sensing
+    assert sensing is not None and sensing.speed_feedforward and sensing.nmpc_lags == "all"
+    nmpc = sensing.nmpc_config(NMPC)
+    assert nmpc.speed_feedforward and nmpc.lags == (0.2, 0.2, 0.3)
+    path = NmpcConfig(reference="path")
+    on_path = realistic(path).sensing
+    assert on_path is not None and on_path.nmpc_lags == "steering"
+    assert not on_path.nmpc_config(path).speed_feedforward
+    off = realistic(NMPC, speed_feedforward=False).sensing
+    assert off is not None and off.nmpc_lags == "steering"
+    assert off.nmpc_config(NMPC) == NMPC.updated(lags=(0.2, 0.2, 0.0))
+
+
+def test_the_speed_feedforward_key(tmp_path: Path) -> None:
+    realistic_off = Scenario.from_file(
+        _with_controller(
+            tmp_path, "paper-field-realistic", 'reference = "time"\nspeed_feedforward = false'
+        )
+    )
+    sensing = realism_for(realistic_off, NMPC).sensing
+    assert sensing is not None and not sensing.speed_feedforward
+    assert not realistic_off.nmpc_config().speed_feedforward
+    # unset: the robust controller's default (on); today's controller keeps the paper's cost
+    builtin = load_scenario("paper-field-realistic")
+    assert not builtin.nmpc_config().speed_feedforward
+    assert (
+        realism_for(builtin, builtin.nmpc_config())
+        .nmpc_config(builtin.nmpc_config())
+        .speed_feedforward
+    )
+    ideal_on = Scenario.from_file(
+        _with_controller(tmp_path, "paper-field", 'reference = "time"\nspeed_feedforward = true')
+    )
+    assert ideal_on.nmpc_config().speed_feedforward and realism_for(ideal_on, NMPC) == Realism()
+    for bad in ('reference = "path"\nspeed_feedforward = true', "speed_feedforward = 1"):
+        with pytest.raises(ScenarioError, match="speed_feedforward"):
+            Scenario.from_file(_with_controller(tmp_path, "paper-field", bad))
