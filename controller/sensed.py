@@ -25,7 +25,7 @@ from controller.model import NX
 from controller.ocp import LAG_STATES
 
 log = logging.getLogger("tractor_sil.sensed")
-NMPC_LAGS = ("all", "steering", "none")
+NMPC_LAGS = ("auto", "all", "steering", "none")
 
 
 @dataclass(frozen=True)
@@ -39,8 +39,11 @@ class SensingConfig:
     clock_delay_s: float = 0.0
     # Which of the estimator's servo lags the NMPC's own model has (NmpcConfig.lags): "all",
     # "steering" (tau_gamma, tau_phi: the ones that destabilise; the speed lag is left to
-    # clock_delay_s) or "none" (the paper's model). See nmpc_config.
-    nmpc_lags: str = "steering"
+    # clock_delay_s), "none" (the paper's model) or "auto": all with the speed feedforward (it
+    # tracks the reference's speed steps, which a modelled tau_v then anticipates), else
+    # steering (the paper's speed cost slows early at a turn entry; a modelled tau_v earlier
+    # still). See nmpc_config.
+    nmpc_lags: str = "auto"
     # The time formulation's speed feedforward (NmpcConfig.speed_feedforward): v_f penalised
     # against the reference's own front speed, not against 0 (the paper's cost slows the vehicle
     # at each turn entry). The path formulation has its own speed target: not applied there.
@@ -68,12 +71,16 @@ class SensingConfig:
         """The NMPC for this sensing: the estimator's servo lags (those nmpc_lags names) in its
         model, the servo states from the estimate ("none": the paper's model), and the speed
         feedforward in the time formulation if speed_feedforward."""
-        if self.speed_feedforward and nmpc.reference == "time":
+        feedforward = self.speed_feedforward and nmpc.reference == "time"
+        if feedforward:
             nmpc = nmpc.updated(speed_feedforward=True)
-        if self.nmpc_lags == "none":
+        chosen = self.nmpc_lags
+        if chosen == "auto":
+            chosen = "all" if feedforward else "steering"
+        if chosen == "none":
             return nmpc
         lags = self.estimator.lags
-        tau_v = lags.tau_v if self.nmpc_lags == "all" else 0.0
+        tau_v = lags.tau_v if chosen == "all" else 0.0
         return nmpc.updated(lags=(lags.tau_gamma, lags.tau_phi, tau_v))
 
 

@@ -89,9 +89,8 @@ def realistic(
     gamma/phi 0.1 deg, hitch 0.2 deg (None: no hitch sensor), 1 % CAN frame loss, plant d2 5 %
     longer than the controller's. The robust controller: EKF, delay compensation, and, in the
     time formulation, the speed feedforward with all three lags in the NMPC's model (without
-    the feedforward, or in the path formulation: the steering lags only, docs/realism.md)."""
+    the feedforward, or in the path formulation: the steering lags only; SensingConfig)."""
     nmpc = nmpc or NmpcConfig()
-    feedforward = speed_feedforward and nmpc.reference == "time"
     angles = [AngleSensor("gamma", angle_sigma), AngleSensor("phi", angle_sigma)]
     if hitch_sigma is not None:
         angles.append(AngleSensor("beta", hitch_sigma))
@@ -127,7 +126,6 @@ def realistic(
             estimator,
             command_delay_s=actuators.delay_steps * nmpc.Ts,
             clock_delay_s=actuators.delay_steps * nmpc.Ts + lags.tau_v,
-            nmpc_lags="all" if feedforward else "steering",
             speed_feedforward=speed_feedforward,
         ),
     )

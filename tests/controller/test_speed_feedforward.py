@@ -124,14 +124,30 @@ def test_the_feedforward_removes_the_papers_early_slow_down_at_a_turn_entry() ->
     assert ours < 0.04, f"with the feedforward still {ours * 100:.1f} cm behind"
 
 
+class _Recording(BaselineSolver):
+    """The baseline, keeping the reference window it was handed."""
+
+    def solve(self, x0: np.ndarray, x_ref: np.ndarray, u_prev: np.ndarray):  # type: ignore[no-untyped-def]
+        self.window = x_ref.copy()
+        return super().solve(x0, x_ref, u_prev)
+
+
+def test_the_guidance_hands_each_node_its_own_v_ref() -> None:
+    config = FEEDFORWARD.updated(N=10)
+    states = paper_field(Ts=0.1).states()
+    v_ref = front_speed_reference(states, 0.1, config.vehicle, "trailer")
+    solver = _Recording(config)
+    guidance = Guidance(config, states, solver)
+    for t in (0, 205, len(states) - 4):  # from rest, the turn entry, past the path end
+        cmd = guidance.step(states[min(t, len(states) - 1)], t)
+        assert cmd.solve_ok and cmd.x_plan.shape == (11, 6)  # the plan has no v_ref column
+        nodes = np.minimum(np.arange(t, t + 11), len(states) - 1)
+        np.testing.assert_array_equal(solver.window[:, 6], v_ref[nodes])
+    assert solver.window[-1, 6] == 0.0
+
+
 def test_options_are_validated() -> None:
     with pytest.raises(ValueError, match="speed_feedforward must be a bool"):
         PAPER.updated(speed_feedforward=1)
     with pytest.raises(ValueError, match="time formulation"):
         NmpcConfig(reference="path", speed_feedforward=True)
-    states = paper_field(Ts=0.1).states()
-    guidance = Guidance(
-        FEEDFORWARD.updated(N=10), states, BaselineSolver(FEEDFORWARD.updated(N=10))
-    )
-    cmd = guidance.step(states[0], 0)
-    assert cmd.solve_ok and cmd.x_plan.shape == (11, 6)  # the plan has no v_ref column

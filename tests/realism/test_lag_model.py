@@ -110,7 +110,17 @@ def test_the_sensed_controller_configures_the_lags_it_is_told() -> None:
     estimator = EstimatorConfig(lags=Lags(0.2, 0.3, 0.4))
     nmpc = NmpcConfig()
     lags = {m: SensingConfig(estimator, nmpc_lags=m).nmpc_config(nmpc).lags for m in NMPC_LAGS}
-    assert lags == {"all": (0.2, 0.3, 0.4), "steering": (0.2, 0.3, 0.0), "none": (0.0, 0.0, 0.0)}
+    assert lags == {
+        "auto": (0.2, 0.3, 0.0),  # the path formulation: no speed feedforward, steering lags
+        "all": (0.2, 0.3, 0.4),
+        "steering": (0.2, 0.3, 0.0),
+        "none": (0.0, 0.0, 0.0),
+    }
+    time = NmpcConfig(reference="time")
+    auto = SensingConfig(estimator).nmpc_config(time)  # with the speed feedforward: all lags
+    assert auto.speed_feedforward and auto.lags == (0.2, 0.3, 0.4)
+    plain = SensingConfig(estimator, speed_feedforward=False).nmpc_config(time)
+    assert not plain.speed_feedforward and plain.lags == (0.2, 0.3, 0.0)
 
 
 def test_bad_lags_and_servo_states_are_refused() -> None:

@@ -96,16 +96,11 @@ def test_the_sensed_controller_runs_as_a_child_process(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 @pytest.mark.sweep
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 9 open: through the chain (steering lags in the NMPC's model) e_x settled "
-    "17.14 cm at the FIRST turn (d2 unobservable on the first row: 6.5 cm along-track bias, plus "
-    "the paper NMPC's own turn-entry dip; 11.61 cm in the later turns); no hitch sensor: mid-row "
-    "0.66 cm, e_x 16.67 cm (d2 unobservable for good). Strict: meeting the bands turns this into "
-    "a failure to remove the mark",
-)
 @pytest.mark.parametrize("scenario", ["paper-field-realistic", "paper-field-realistic-no-hitch"])
 def test_full_field_realistic_within_the_paper_bands(scenario: str, tmp_path: Path) -> None:
+    """The whole field through the whole chain (~4 min each, not in CI): the robust controller
+    (EKF, delay compensation, all lags and the speed feedforward in the NMPC) keeps the paper's
+    bands; measured 0.88 / 3.53 / 13.50 cm, without the hitch sensor 0.82 / 7.26 / 13.29 cm."""
     metrics = run_sil(RunConfig(out=tmp_path / "r", scenario=scenario, progress=False)).metrics
     world = metrics["tracking"]["world"]
     assert metrics["exit"]["reason"] == "completed"

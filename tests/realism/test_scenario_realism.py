@@ -99,17 +99,16 @@ def _with_controller(tmp_path: Path, scenario: str, controller: str) -> Path:
 def test_the_robust_controller_runs_the_speed_feedforward_with_all_lags() -> None:
     """Time formulation: feedforward on and the speed lag modelled too; the path formulation (it
     has its own speed target) and feedforward off keep the steering lags only."""
-    sensing = realistic(NMPC).sensing
-    assert sensing is not None and sensing.speed_feedforward and sensing.nmpc_lags == "all"
+    sensing = realistic().sensing  # the profile does not depend on the formulation
+    assert sensing is not None and sensing.speed_feedforward and sensing.nmpc_lags == "auto"
+    assert sensing == realistic(NMPC).sensing
     nmpc = sensing.nmpc_config(NMPC)
     assert nmpc.speed_feedforward and nmpc.lags == (0.2, 0.2, 0.3)
     path = NmpcConfig(reference="path")
-    on_path = realistic(path).sensing
-    assert on_path is not None and on_path.nmpc_lags == "steering"
-    assert not on_path.nmpc_config(path).speed_feedforward
+    on_path = sensing.nmpc_config(path)
+    assert not on_path.speed_feedforward and on_path.lags == (0.2, 0.2, 0.0)
     off = realistic(NMPC, speed_feedforward=False).sensing
-    assert off is not None and off.nmpc_lags == "steering"
-    assert off.nmpc_config(NMPC) == NMPC.updated(lags=(0.2, 0.2, 0.0))
+    assert off is not None and off.nmpc_config(NMPC) == NMPC.updated(lags=(0.2, 0.2, 0.0))
 
 
 def test_the_speed_feedforward_key(tmp_path: Path) -> None:
