@@ -195,16 +195,15 @@ def stage_cost(config: NmpcConfig) -> ca.Function:
         )
     else:
         e = _vehicle(config, x) - xr[:NX]
-        du = u - _input_reference(config, xr)
+        du = u - _input_reference(config, xr) if config.speed_feedforward else u
         cost = ca.dot(a.Q * e, e) + ca.dot(a.R * du, du)
     return ca.Function("l", [x, xr, u], [cost], ["x", "x_ref", "u"], ["l"])
 
 
-def _input_reference(config: NmpcConfig, xr: ca.SX) -> ca.SX | ca.DM:
-    """u_ref of a time-formulation node: (v_ref, 0, 0) with speed_feedforward, else the paper's 0."""
-    if not config.speed_feedforward:
-        return ca.DM.zeros(NU)
-    return ca.vertcat(xr[NX], ca.DM.zeros(NU - 1))
+def _input_reference(config: NmpcConfig, xr: ca.SX) -> ca.SX:
+    """u_ref = (v_ref, 0, 0) of a time-formulation node with speed_feedforward (the paper's
+    is 0: without the option the cost is u' R u, the very expression of the paper's)."""
+    return ca.vertcat(xr[NX], ca.SX.zeros(NU - 1))
 
 
 def _vehicle(config: NmpcConfig, x: ca.SX) -> ca.SX:
