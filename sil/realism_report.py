@@ -36,6 +36,11 @@ CASES = (
     ),
     Case("realistic plant, robust controller", "paper-field-realistic", realistic),
     Case(
+        "realistic plant, robust controller without the speed feedforward",
+        "paper-field-realistic",
+        lambda: realistic(speed_feedforward=False),
+    ),
+    Case(
         "realistic, no hitch sensor (beta estimated)",
         "paper-field-realistic-no-hitch",
         lambda: realistic().without_hitch_sensor(),
