@@ -102,6 +102,9 @@ class ControllerSection(Section):
     # time formulation: v_f against the reference's own front speed (NmpcConfig.speed_feedforward);
     # unset: on for the robust controller of a realistic scenario, off otherwise (the paper's)
     speed_feedforward: StrictBool | None = None
+    # realistic sensors: the robust controller's EKF estimates a world-frame slide of the vehicle
+    # (a side slope, e.g. [plant] parameters = { drift_y = 0.03 }) and tracks offset-free
+    estimate_drift: StrictBool = False
 
     @model_validator(mode="after")
     def _feedforward_needs_time(self) -> ControllerSection:
@@ -148,6 +151,11 @@ class ScenarioFile(Section):
             raise ValueError("give either [field] (rows are generated) or path.file / path.points")
         if self.field is not None and self.path.working_width is None:
             raise ValueError("path.working_width is required with [field]")
+        if self.controller.estimate_drift and self.sensors.model != "realistic":
+            raise ValueError(
+                "controller.estimate_drift needs sensors.model = 'realistic' (the robust "
+                "controller's EKF estimates the slide)"
+            )
         for name in ("v_straight", "v_turn"):
             if getattr(self.path, name) > self.controller.v_max:
                 raise ValueError(

@@ -133,8 +133,10 @@ def realistic(
 
 def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
     """A scenario's realism: none unless `[sensors] model = "realistic"`; then its sensor sigmas,
-    `[plant] latency_s` (the ECU applies each command that late, rounded to Ts) and the lags and
-    d2 of `[plant] parameters` (the FMU's defaults where absent: no lag, the controller's d2)."""
+    `[plant] latency_s` (the ECU applies each command that late, rounded to Ts), the lags and
+    d2 of `[plant] parameters` (the FMU's defaults where absent: no lag, the controller's d2;
+    a side slope's drift_x, drift_y go to the FMU with the rest), and `[controller]
+    speed_feedforward` and `estimate_drift` for the robust controller."""
     if not scenario.realistic:
         return Realism()
     sensors, plant = scenario.spec.sensors, scenario.spec.plant
@@ -143,7 +145,7 @@ def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
     hitch = (
         sensors.hitch_noise_deg if sensors.hitch_noise_deg is not None else sensors.noise_angle_deg
     )
-    return realistic(
+    profile = realistic(
         nmpc,
         lags=lags,
         delay_steps=round(plant.latency_s / nmpc.Ts),
@@ -153,6 +155,11 @@ def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
         d2_plant=params["d2"],
         speed_feedforward=_feedforward(scenario),
     )
+    if not scenario.spec.controller.estimate_drift:
+        return profile
+    assert profile.sensing is not None
+    estimator = replace(profile.sensing.estimator, estimate_drift=True)
+    return replace(profile, sensing=replace(profile.sensing, estimator=estimator))
 
 
 def _feedforward(scenario: Scenario) -> bool:

@@ -135,3 +135,21 @@ def test_the_speed_feedforward_key(tmp_path: Path) -> None:
     for bad in ('reference = "path"\nspeed_feedforward = true', "speed_feedforward = 1"):
         with pytest.raises(ScenarioError, match="speed_feedforward"):
             Scenario.from_file(_with_controller(tmp_path, "paper-field", bad))
+
+
+def test_the_side_slope_keys(tmp_path: Path) -> None:
+    """`[plant] parameters` drift_x, drift_y slide the FMU; `[controller] estimate_drift` turns on
+    the robust controller's drift states (realistic sensors only)."""
+    base = load_scenario("paper-field-realistic").resolved()
+    base["plant"]["parameters"]["drift_y"] = 0.03
+    base["controller"]["estimate_drift"] = True
+    path = tmp_path / "slope.toml"
+    path.write_text(tomli_w.dumps(base))
+    slope = Scenario.from_file(path)
+    assert slope.plant_params()["drift_y"] == 0.03  # to the FMU with the other parameters
+    sensing = realism_for(slope, NMPC).sensing
+    assert sensing is not None and sensing.estimator.estimate_drift
+    builtin = realism_for(load_scenario("paper-field-realistic"), NMPC).sensing
+    assert builtin is not None and not builtin.estimator.estimate_drift  # off unless stated
+    with pytest.raises(ScenarioError, match=r"estimate_drift needs sensors\.model"):
+        Scenario.from_file(_with_controller(tmp_path, "paper-field", "estimate_drift = true"))
