@@ -4,8 +4,9 @@ Runs the paper-field-realistic profile in one process (sil.realistic_loop pieces
 step, (a) the EKF's receive (checks, prediction, updates) plus the prediction to the instant the
 command takes effect, and (b) the fast solver's solve. Prints medians, p95 and the ratio.
 Budget (issue 9): estimator + prediction <= 0.2 ms per step; the ratio is the machine-independent
-figure. Runs twice, same process: the NMPC on the paper's model (lags off) and with the servo
-lags in its model (NmpcConfig.lags, the profile's default); prints the solve-time ratio.
+figure. Runs three times, same process: the NMPC on the paper's model and cost, with the speed
+feedforward only (NmpcConfig.speed_feedforward), and as the robust controller runs it (the
+feedforward and the servo lags in its model, NmpcConfig.lags); prints the solve-time ratios.
 
     .venv/bin/python benchmarks/realism_cost.py [--steps 300]
 """
@@ -80,18 +81,25 @@ def main() -> None:
     args = parser.parse_args()
     paper = NmpcConfig(solver="fast", reference="time")
     lagged = realistic(paper).nmpc_config(paper)
+    feedforward = paper.updated(speed_feedforward=True)
     est, solve = _run(paper, args.steps)
+    _, solve_ff = _run(feedforward, args.steps)
     _, solve_lagged = _run(lagged, args.steps)
     for name, ms in (
         ("estimator + prediction", est),
-        ("fast NMPC solve, lags off", solve),
-        (f"fast NMPC solve, lags {lagged.lags}", solve_lagged),
+        ("fast NMPC solve, the paper's", solve),
+        ("fast NMPC solve, speed feedforward", solve_ff),
+        (f"fast NMPC solve, feedforward + lags {lagged.lags}", solve_lagged),
     ):
-        print(f"{name:36s} median {np.median(ms):.3f} ms  p95 {np.percentile(ms, 95):.3f} ms")
+        print(f"{name:52s} median {np.median(ms):.3f} ms  p95 {np.percentile(ms, 95):.3f} ms")
     ratio = np.median(est) / np.median(solve)
     print(f"ratio (median) estimator+prediction / solve: {ratio:.3f}")
+    ff_ratio = np.median(solve_ff) / np.median(solve)
+    print(f"ratio (median) solve with the speed feedforward / the paper's: {ff_ratio:.2f}")
     lag_ratio = np.median(solve_lagged) / np.median(solve)
-    print(f"ratio (median) solve with lags / without: {lag_ratio:.2f} (9 vs 6 states)")
+    print(
+        f"ratio (median) solve with feedforward + lags / the paper's: {lag_ratio:.2f} (9 vs 6 states)"
+    )
     print(f"budget 0.2 ms per step: {'met' if np.median(est) <= 0.2 else 'NOT met'} (median here)")
     # On a loaded host both slow down alike; the ratio carries over to the idle solve time.
     scaled = ratio * IDLE_FAST_SOLVE_MS
