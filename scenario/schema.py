@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, StrictBool, StrictInt
 
 Num = Annotated[float, Strict()]  # an int or a float, never a string or a bool
 Point = tuple[Num, Num]
+Lag = Annotated[float, Strict(), Field(ge=0.0, le=5.0)]  # a servo lag in s (NmpcConfig's range)
 
 
 class Section(BaseModel):
@@ -105,6 +106,9 @@ class ControllerSection(Section):
     # realistic sensors: the robust controller's EKF estimates a world-frame slide of the vehicle
     # (a side slope, e.g. [plant] parameters = { drift_y = 0.03 }) and tracks offset-free
     estimate_drift: StrictBool = False
+    # realistic sensors: the servo lags the robust controller assumes [tau_gamma, tau_phi, tau_v]
+    # in s (e.g. identified: metrics.json `identification`); unset: the plant's own lags
+    lags: tuple[Lag, Lag, Lag] | None = None
 
     @model_validator(mode="after")
     def _feedforward_needs_time(self) -> ControllerSection:
@@ -151,6 +155,11 @@ class ScenarioFile(Section):
             raise ValueError("give either [field] (rows are generated) or path.file / path.points")
         if self.field is not None and self.path.working_width is None:
             raise ValueError("path.working_width is required with [field]")
+        if self.controller.lags is not None and self.sensors.model != "realistic":
+            raise ValueError(
+                "controller.lags needs sensors.model = 'realistic' (the robust controller's "
+                "EKF, prediction and NMPC use them)"
+            )
         if self.controller.estimate_drift and self.sensors.model != "realistic":
             raise ValueError(
                 "controller.estimate_drift needs sensors.model = 'realistic' (the robust "

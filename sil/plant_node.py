@@ -96,6 +96,8 @@ class StepRecord:
     x_published: np.ndarray
     applied: EcuOutput
     acked: bool  # lockstep: the command of this step reached the bus in time
+    readings: tuple = ()  # the sensors' readings published at this step (realistic sensors)
+    delivered: tuple[float, float, float] = (0.0, 0.0, 0.0)  # what the valves gave the FMU
 
 
 class PlantNode:
@@ -167,8 +169,9 @@ class PlantNode:
             seq=k, t=t, x=tuple(map(float, x_pub)), u_applied=u, clock=clock, run=self.run_id
         )
         self._state_pub.put(encode(state))
+        readings: tuple = ()
         if self.sensors is not None:  # published after the truth: the sensed controller's trigger
-            readings = self.sensors.step(k, x_true)
+            readings = tuple(self.sensors.step(k, x_true))
             message = Measurement(
                 seq=k, t=t, readings=readings, u_applied=u, clock=clock, run=self.run_id
             )
@@ -187,7 +190,9 @@ class PlantNode:
         self._u_applied = inputs
         after = self.plant.outputs()
         self.ecu.send_state(ecu_t, after["gamma"], after["phi"], applied.v_f)
-        return StepRecord(k, t, x_true, outputs, x_pub, applied, acked)
+        return StepRecord(
+            k, t, x_true, outputs, x_pub, applied, acked, readings, tuple(map(float, inputs))
+        )
 
     def reference_clock(self, k: int) -> int:
         """The reference step of plant step k: steps since the vehicle first moved, 0 before."""

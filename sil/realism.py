@@ -82,6 +82,7 @@ def realistic(
     hitch_sigma: float | None = math.radians(0.2),
     d2_plant: float | None = None,
     speed_feedforward: bool = True,
+    controller_lags: Lags | None = None,
 ) -> Realism:
     """The issue's profile by default: 100 ms latency in total (the ECU applies commands one
     100 ms cycle late), tau_gamma = tau_phi = 0.2 s, tau_v = 0.3 s, valves at 80 % of the NMPC's
@@ -89,7 +90,9 @@ def realistic(
     gamma/phi 0.1 deg, hitch 0.2 deg (None: no hitch sensor), 1 % CAN frame loss, plant d2 5 %
     longer than the controller's. The robust controller: EKF, delay compensation, and, in the
     time formulation, the speed feedforward with all three lags in the NMPC's model (without
-    the feedforward, or in the path formulation: the steering lags only; SensingConfig)."""
+    the feedforward, or in the path formulation: the steering lags only; SensingConfig).
+    controller_lags: the lags the robust controller assumes (e.g. identified from a run's
+    measured responses, sil.servo_identification); None: the plant's own `lags`."""
     nmpc = nmpc or NmpcConfig()
     angles = [AngleSensor("gamma", angle_sigma), AngleSensor("phi", angle_sigma)]
     if hitch_sigma is not None:
@@ -109,7 +112,7 @@ def realistic(
     estimator = EstimatorConfig(
         gnss_body="front",
         gnss_lever_arm=GNSS_LEVER_ARM_M,
-        lags=lags,
+        lags=lags if controller_lags is None else controller_lags,
         estimate_d2=hitch_sigma is not None,  # observable from the hitch angle's response only
     )
     return Realism(
@@ -125,7 +128,7 @@ def realistic(
         sensing=SensingConfig(
             estimator,
             command_delay_s=actuators.delay_steps * nmpc.Ts,
-            clock_delay_s=actuators.delay_steps * nmpc.Ts + lags.tau_v,
+            clock_delay_s=actuators.delay_steps * nmpc.Ts + estimator.lags.tau_v,
             speed_feedforward=speed_feedforward,
         ),
     )
@@ -154,6 +157,9 @@ def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
         hitch_sigma=math.radians(hitch) if sensors.hitch_sensor else None,
         d2_plant=params["d2"],
         speed_feedforward=_feedforward(scenario),
+        controller_lags=None
+        if scenario.spec.controller.lags is None
+        else Lags(*scenario.spec.controller.lags),
     )
     if not scenario.spec.controller.estimate_drift:
         return profile

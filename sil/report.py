@@ -47,6 +47,7 @@ def write_report(out: Path, metrics: dict[str, Any], config: Any) -> Path:
         f"CAN: {link['frames_sent']} frames sent by the gateway, {link['frames_received']} received by the "
         f"ECU, {link['frames_rejected']} rejected, {link['deadline_misses']} deadline misses.",
         "",
+        *_identification_lines(metrics.get("identification")),
         "Figures: " + ", ".join(f"[{p.name}]({p.name})" for p in figures),
         "",
         "Files: metrics.json, trajectory.csv/.npz, can.log (candump), can.blf, run.mcap (Foxglove).",
@@ -54,6 +55,19 @@ def write_report(out: Path, metrics: dict[str, Any], config: Any) -> Path:
     report = out / "report.md"
     report.write_text("\n".join(lines) + "\n")
     return report
+
+
+def _identification_lines(identification: dict | None) -> list[str]:
+    """The servo lags fitted to the measured gamma, phi responses (realistic sensors)."""
+    if not identification:
+        return []
+    parts = []
+    for lag, fit in identification.items():
+        if fit["tau_s"] is None:
+            parts.append(f"{lag} not identifiable ({fit['samples']} readings, too little steering)")
+        else:
+            parts.append(f"{lag} = {fit['tau_s']:.3f} s (residual {fit['rms_deg']:.3f} deg)")
+    return [f"Servo lags identified from the measured responses: {'; '.join(parts)}.", ""]
 
 
 def _cm(value: float | None) -> str:

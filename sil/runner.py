@@ -54,6 +54,7 @@ from sil.ports import free_loopback_ports
 from sil.progress import Progress
 from sil.realism import Realism, realism_for
 from sil.recorders import CanRecorder, ZenohRecorder
+from sil.servo_identification import servo_identification
 
 if TYPE_CHECKING:
     from scenario import Scenario
@@ -305,6 +306,12 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
     if realism.sensing is not None:
         truth = np.array([r.x_true for r in loop.records])
         metrics["estimation"] = estimation_metrics(estimates.snapshot(), truth, nmpc.Ts)
+    if realism.sensors is not None and loop.records:  # the servo lags from what was measured
+        metrics["identification"] = servo_identification(
+            [r.readings for r in loop.records],
+            np.array([r.delivered for r in loop.records]),
+            nmpc.Ts,
+        )
     metrics["link"]["duplicate_commands"] = recorder.duplicates
     try:
         _write(out, loop, reference, recorder.commands, metrics, config, realism, clock)

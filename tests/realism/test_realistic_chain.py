@@ -45,6 +45,9 @@ def test_estimation_errors_and_rejections_are_in_metrics(short_run: tuple[dict, 
     assert estimation["rms"]["y_t"] < 0.05 and estimation["max"]["beta"] < 0.02
     assert estimation["fused"] >= 4 * (SHORT_STEPS - lost - 5)  # GNSS, gamma, phi, hitch
     assert isinstance(estimation["rejected"], dict)
+    # the servo lags, fitted to the measured gamma, phi responses (the FMU's are 0.2 s)
+    for lag in ("tau_gamma", "tau_phi"):
+        assert metrics["identification"][lag]["tau_s"] == pytest.approx(0.2, abs=0.02)
 
 
 @pytest.mark.parametrize(

@@ -153,3 +153,28 @@ def test_the_side_slope_keys(tmp_path: Path) -> None:
     assert builtin is not None and not builtin.estimator.estimate_drift  # off unless stated
     with pytest.raises(ScenarioError, match=r"estimate_drift needs sensors\.model"):
         Scenario.from_file(_with_controller(tmp_path, "paper-field", "estimate_drift = true"))
+
+
+def test_the_controller_lags_key(tmp_path: Path) -> None:
+    """`[controller] lags`: what the robust controller assumes (e.g. identified), apart from the
+    plant's own lags in `[plant] parameters`."""
+    base = load_scenario("paper-field-realistic").resolved()
+    base["controller"]["lags"] = [0.25, 0.15, 0.3]
+    path = tmp_path / "lags.toml"
+    path.write_text(tomli_w.dumps(base))
+    r = realism_for(Scenario.from_file(path), NMPC)
+    assert r.sensing is not None
+    lags = r.sensing.estimator.lags
+    assert (lags.tau_gamma, lags.tau_phi, lags.tau_v) == (0.25, 0.15, 0.3)
+    assert r.sensing.nmpc_config(NMPC).lags == (0.25, 0.15, 0.3)
+    assert (r.fmu_params["tau_gamma"], r.fmu_params["tau_phi"]) == (0.2, 0.2)  # the plant's
+    for bad in ("[0.2, 0.2]", "[0.2, -0.1, 0.3]", "[0.2, 0.2, 9.0]", '["0.2", 0.2, 0.3]'):
+        base_bad = (
+            tomli_w.dumps({k: v for k, v in base.items() if k != "controller"})
+            + f'\n[controller]\nreference = "time"\nlags = {bad}\n'
+        )
+        path.write_text(base_bad)
+        with pytest.raises(ScenarioError, match=r"controller\.lags"):
+            Scenario.from_file(path)
+    with pytest.raises(ScenarioError, match=r"controller\.lags needs sensors\.model"):
+        Scenario.from_file(_with_controller(tmp_path, "paper-field", "lags = [0.2, 0.2, 0.3]"))
