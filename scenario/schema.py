@@ -105,7 +105,7 @@ class ControllerSection(Section):
     speed_feedforward: StrictBool | None = None
     # realistic sensors: the robust controller's EKF estimates a world-frame slide of the vehicle
     # (a side slope, e.g. [plant] parameters = { drift_y = 0.03 }) and tracks offset-free
-    estimate_drift: StrictBool = False
+    estimate_drift: StrictBool | None = None  # unset: off
     # realistic sensors: the servo lags the robust controller assumes [tau_gamma, tau_phi, tau_v]
     # in s (e.g. identified: metrics.json `identification`); unset: the plant's own lags
     lags: tuple[Lag, Lag, Lag] | None = None
