@@ -139,7 +139,7 @@ def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
     `[plant] latency_s` (the ECU applies each command that late, rounded to Ts), the lags and
     d2 of `[plant] parameters` (the FMU's defaults where absent: no lag, the controller's d2;
     a side slope's drift_x, drift_y go to the FMU with the rest), and `[controller]
-    speed_feedforward` and `estimate_drift` for the robust controller."""
+    speed_feedforward`, `estimate_drift` and `lags` for the robust controller."""
     if not scenario.realistic:
         return Realism()
     sensors, plant = scenario.spec.sensors, scenario.spec.plant
