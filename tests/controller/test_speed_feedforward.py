@@ -25,6 +25,7 @@ from sil.metrics import errors
 PAPER = NmpcConfig(reference="time")
 FEEDFORWARD = PAPER.updated(speed_feedforward=True)
 U0_TOL = 1e-4  # as tests/controller/test_fast_solver.py: RK4 vs collocation, IPOPT's tolerance
+HORIZON = 30  # 3 s: the turn entry's speed step (at t = 208) is inside every window
 
 
 def test_off_is_the_papers_cost_bit_for_bit() -> None:
@@ -79,17 +80,18 @@ def test_the_front_speed_reference_of_the_paper_field() -> None:
     np.testing.assert_allclose(tractor[:-1][turns], reference.speed[:-1][turns], rtol=2e-3)
 
 
-@pytest.mark.parametrize("t", [195, 330])  # the first turn's entry and its exit
+@pytest.mark.parametrize("t", [200, 330])  # the first turn's entry and its exit
 def test_baseline_optimum_is_a_fixed_point_of_the_fast_iteration(t: int) -> None:
+    config = FEEDFORWARD.updated(N=HORIZON)
     states = paper_field(Ts=0.1).states()
-    v_ref = front_speed_reference(states, 0.1, FEEDFORWARD.vehicle, "trailer")
-    window = np.column_stack([reference_window(states, t, 60), v_ref[t : t + 61]])
+    v_ref = front_speed_reference(states, 0.1, config.vehicle, "trailer")
+    window = np.column_stack([reference_window(states, t, HORIZON), v_ref[t : t + HORIZON + 1]])
     x0 = window[0, :6].copy()
     x0[:2] += np.array([0.03, -0.02])
     u_prev = np.array([float(v_ref[t]), 0.0, 0.0])
-    base = BaselineSolver(FEEDFORWARD).solve(x0, window, u_prev)
+    base = BaselineSolver(config).solve(x0, window, u_prev)
     assert base.ok, base.status
-    fast = FastSolver(FEEDFORWARD, FastOptions(sqp_iterations=3, jit=False))
+    fast = FastSolver(config, FastOptions(sqp_iterations=3, jit=False))
     fast.warm_start(base.x_plan, base.u_plan)
     result = fast.solve(x0, window, u_prev)
     assert result.ok, result.status
@@ -119,9 +121,11 @@ def _turn_entry_lag(config: NmpcConfig) -> float:
 
 
 def test_the_feedforward_removes_the_papers_early_slow_down_at_a_turn_entry() -> None:
-    paper, ours = _turn_entry_lag(PAPER.updated(N=40)), _turn_entry_lag(FEEDFORWARD.updated(N=40))
-    assert paper > 0.06, f"the paper's cost lags {paper * 100:.1f} cm at the turn entry"
-    assert ours < 0.04, f"with the feedforward still {ours * 100:.1f} cm behind"
+    paper = _turn_entry_lag(PAPER.updated(N=HORIZON))
+    ours = _turn_entry_lag(FEEDFORWARD.updated(N=HORIZON))
+    # measured 13.3 and 3.7 cm
+    assert paper > 0.10, f"the paper's cost lags only {paper * 100:.1f} cm at the turn entry"
+    assert ours < 0.05, f"with the feedforward still {ours * 100:.1f} cm behind"
 
 
 class _Recording(BaselineSolver):

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from controller.config import NmpcConfig
+from controller.fast import FastOptions, FastSolver
 from controller.guidance import Guidance
 from controller.reference import scenario_reference
 from sil.metrics import errors
@@ -20,7 +21,7 @@ STEPS = 160
 
 
 def _row_offset(estimate: bool) -> tuple[np.ndarray, object]:
-    nmpc = NmpcConfig(solver="fast", reference="time")  # the window shift is time-indexed
+    nmpc = NmpcConfig(solver="fast", N=30, reference="time")  # the window shift is time-indexed
     reference = scenario_reference("paper-field", nmpc.Ts)
     realism = with_side_slope(realistic(nmpc), (0.0, SLIDE_M_S), estimate=estimate)
     log, sensed = run_realistic(nmpc, reference, realism, steps=STEPS)
@@ -50,7 +51,8 @@ def test_with_the_drift_estimate_no_steady_offset_stays(offsets: dict) -> None:
 @pytest.mark.parametrize("reference", ["time", "path"])
 @pytest.mark.parametrize("drift", [[np.nan, 0.0], [0.0, 2.0], [0.1], "slope"])
 def test_a_bad_drift_is_refused_with_a_clear_error(drift: object, reference: str) -> None:
-    nmpc = NmpcConfig(solver="fast", reference=reference)
-    guidance = Guidance(nmpc, scenario_reference("paper-field", nmpc.Ts))
+    nmpc = NmpcConfig(solver="fast", N=10, reference=reference)  # refused before any solve
+    solver = FastSolver(nmpc, FastOptions(jit=False))
+    guidance = Guidance(nmpc, scenario_reference("paper-field", nmpc.Ts), solver)
     with pytest.raises(ValueError, match="drift must be 2 finite numbers"):
         guidance.step(np.zeros(6), 0, drift=drift)  # type: ignore[arg-type]
