@@ -15,6 +15,7 @@ import numpy as np
 
 from controller.lag_identification import fit_lag
 
+ANGLE_LIMIT = math.pi / 2  # rad; a reading beyond it is no angle of these joints (as the EKF)
 SERVOS = {"tau_gamma": ("gamma", 1), "tau_phi": ("phi", 2)}  # lag: (encoder, rate input index)
 
 
@@ -32,7 +33,8 @@ def servo_identification(
             for r in readings:
                 k = round(r.t / Ts)
                 value = r.values.get(joint, math.nan) if r.sensor == joint else math.nan
-                if 0 <= k <= K and math.isfinite(value) and abs(r.t - k * Ts) < 1e-6:
+                plausible = math.isfinite(value) and abs(value) < ANGLE_LIMIT
+                if 0 <= k <= K and plausible and abs(r.t - k * Ts) < 1e-6:
                     angle[k] = value
         out[lag] = fit_lag(inputs[:, column], angle, Ts).as_dict()
     return out

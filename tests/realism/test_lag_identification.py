@@ -1,5 +1,6 @@
-"""Servo lags identified from rate commands and noisy angle readings (controller/lag_identification):
-the real FMU's lags are recovered; too little steering identifies nothing; bad input is refused."""
+"""Servo lags identified from rate commands and noisy angle readings (controller/lag_identification,
+sil/servo_identification): the real FMU's lags are recovered; too little steering identifies
+nothing; bad input is refused; implausible readings are left out."""
 
 from __future__ import annotations
 
@@ -8,9 +9,11 @@ import math
 import numpy as np
 import pytest
 
+from contract.measurement import Reading
 from controller.lag_identification import fit_lag
 from controller.model import STATE_NAMES
 from sil.fmu_plant import FmuPlant
+from sil.servo_identification import servo_identification
 
 TS, STEPS = 0.1, 200
 SIGMA = math.radians(0.1)  # the realistic profile's encoders
@@ -73,3 +76,26 @@ def test_bad_input_is_refused(
 ) -> None:
     with pytest.raises(ValueError, match=message):
         fit_lag(rates, readings, Ts)
+
+
+def test_a_runs_readings_are_matched_to_their_steps(responses: tuple) -> None:
+    """sil.servo_identification: each encoder's readings by their own time stamps; readings off
+    the step grid, implausible or of another sensor are left out, not fitted."""
+    gamma, phi = responses
+    w1, w2 = _rates()
+    per_step = []
+    for k in range(STEPS):
+        readings = [
+            Reading("gamma", k * TS, {"gamma": gamma[k]}),
+            Reading("phi", k * TS, {"phi": phi[k]}),
+        ]
+        if k == 40:
+            readings.append(Reading("gamma", k * TS + 0.05, {"gamma": 1.0}))  # off the grid
+        if k == 41:
+            readings[0] = Reading("gamma", k * TS, {"gamma": 7.0})  # not a joint angle
+        per_step.append(readings)
+    delivered = np.column_stack([np.ones(STEPS), w1, w2])
+    fits = servo_identification(per_step, delivered, TS)
+    assert fits["tau_gamma"]["tau_s"] == pytest.approx(0.2, rel=0.03)
+    assert fits["tau_gamma"]["samples"] == STEPS - 1  # no reading at K, the implausible one out
+    assert fits["tau_phi"]["tau_s"] == pytest.approx(0.35, rel=0.03)
