@@ -101,7 +101,7 @@ def test_the_sensed_controller_runs_as_a_child_process(tmp_path: Path) -> None:
 @pytest.mark.sweep
 @pytest.mark.parametrize("scenario", ["paper-field-realistic", "paper-field-realistic-no-hitch"])
 def test_full_field_realistic_within_the_paper_bands(scenario: str, tmp_path: Path) -> None:
-    """The whole field through the whole chain (~4 min each, not in CI): the robust controller
+    """The whole field through the whole chain (60-80 s each, not in CI): the robust controller
     (EKF, delay compensation, all lags and the speed feedforward in the NMPC) keeps the paper's
     bands; measured 0.88 / 3.53 / 13.50 cm, without the hitch sensor 0.82 / 7.26 / 13.29 cm."""
     metrics = run_sil(RunConfig(out=tmp_path / "r", scenario=scenario, progress=False)).metrics
