@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, StrictBool, StrictInt
 
 Num = Annotated[float, Strict()]  # an int or a float, never a string or a bool
 Point = tuple[Num, Num]
+Lag = Annotated[float, Strict(), Field(ge=0.0, le=5.0)]  # a servo lag in s (NmpcConfig's range)
 
 
 class Section(BaseModel):
@@ -99,6 +100,24 @@ class ControllerSection(Section):
     horizon: StrictInt = Field(60, ge=1, le=500)
     reference: Literal["time", "path"] = "path"  # paper-field states "time" (the paper's)
     v_max: Num = Field(2.0, gt=0.0)
+    # time formulation: v_f against the reference's own front speed (NmpcConfig.speed_feedforward);
+    # unset: on for the robust controller of a realistic scenario, off otherwise (the paper's)
+    speed_feedforward: StrictBool | None = None
+    # realistic sensors: the robust controller's EKF estimates a world-frame slide of the vehicle
+    # (a side slope, e.g. [plant] parameters = { drift_y = 0.03 }) and tracks offset-free
+    estimate_drift: StrictBool | None = None  # unset: off
+    # realistic sensors: the servo lags the robust controller assumes [tau_gamma, tau_phi, tau_v]
+    # in s (e.g. identified: metrics.json `identification`); unset: the plant's own lags
+    lags: tuple[Lag, Lag, Lag] | None = None
+
+    @model_validator(mode="after")
+    def _feedforward_needs_time(self) -> ControllerSection:
+        if self.speed_feedforward and self.reference == "path":
+            raise ValueError(
+                "speed_feedforward = true is for reference = 'time' (the path formulation has "
+                "its own speed target)"
+            )
+        return self
 
 
 class RunSection(Section):
@@ -136,6 +155,16 @@ class ScenarioFile(Section):
             raise ValueError("give either [field] (rows are generated) or path.file / path.points")
         if self.field is not None and self.path.working_width is None:
             raise ValueError("path.working_width is required with [field]")
+        if self.controller.lags is not None and self.sensors.model != "realistic":
+            raise ValueError(
+                "controller.lags needs sensors.model = 'realistic' (the robust controller's "
+                "EKF, prediction and NMPC use them)"
+            )
+        if self.controller.estimate_drift and self.sensors.model != "realistic":
+            raise ValueError(
+                "controller.estimate_drift needs sensors.model = 'realistic' (the robust "
+                "controller's EKF estimates the slide)"
+            )
         for name in ("v_straight", "v_turn"):
             if getattr(self.path, name) > self.controller.v_max:
                 raise ValueError(

@@ -81,12 +81,18 @@ def realistic(
     angle_sigma: float = math.radians(0.1),
     hitch_sigma: float | None = math.radians(0.2),
     d2_plant: float | None = None,
+    speed_feedforward: bool = True,
+    controller_lags: Lags | None = None,
 ) -> Realism:
     """The issue's profile by default: 100 ms latency in total (the ECU applies commands one
     100 ms cycle late), tau_gamma = tau_phi = 0.2 s, tau_v = 0.3 s, valves at 80 % of the NMPC's
     omega bound, RTK GNSS 1 cm at 1.5 m ahead of the joint on the front body, heading 0.1 deg,
     gamma/phi 0.1 deg, hitch 0.2 deg (None: no hitch sensor), 1 % CAN frame loss, plant d2 5 %
-    longer than the controller's."""
+    longer than the controller's. The robust controller: EKF, delay compensation, and, in the
+    time formulation, the speed feedforward with all three lags in the NMPC's model (without
+    the feedforward, or in the path formulation: the steering lags only; SensingConfig).
+    controller_lags: the lags the robust controller assumes (e.g. identified from a run's
+    measured responses, sil.servo_identification); None: the plant's own `lags`."""
     nmpc = nmpc or NmpcConfig()
     angles = [AngleSensor("gamma", angle_sigma), AngleSensor("phi", angle_sigma)]
     if hitch_sigma is not None:
@@ -106,7 +112,7 @@ def realistic(
     estimator = EstimatorConfig(
         gnss_body="front",
         gnss_lever_arm=GNSS_LEVER_ARM_M,
-        lags=lags,
+        lags=lags if controller_lags is None else controller_lags,
         estimate_d2=hitch_sigma is not None,  # observable from the hitch angle's response only
     )
     return Realism(
@@ -122,15 +128,18 @@ def realistic(
         sensing=SensingConfig(
             estimator,
             command_delay_s=actuators.delay_steps * nmpc.Ts,
-            clock_delay_s=actuators.delay_steps * nmpc.Ts + lags.tau_v,
+            clock_delay_s=actuators.delay_steps * nmpc.Ts + estimator.lags.tau_v,
+            speed_feedforward=speed_feedforward,
         ),
     )
 
 
 def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
     """A scenario's realism: none unless `[sensors] model = "realistic"`; then its sensor sigmas,
-    `[plant] latency_s` (the ECU applies each command that late, rounded to Ts) and the lags and
-    d2 of `[plant] parameters` (the FMU's defaults where absent: no lag, the controller's d2)."""
+    `[plant] latency_s` (the ECU applies each command that late, rounded to Ts), the lags and
+    d2 of `[plant] parameters` (the FMU's defaults where absent: no lag, the controller's d2;
+    a side slope's drift_x, drift_y go to the FMU with the rest), and `[controller]
+    speed_feedforward`, `estimate_drift` and `lags` for the robust controller."""
     if not scenario.realistic:
         return Realism()
     sensors, plant = scenario.spec.sensors, scenario.spec.plant
@@ -139,7 +148,7 @@ def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
     hitch = (
         sensors.hitch_noise_deg if sensors.hitch_noise_deg is not None else sensors.noise_angle_deg
     )
-    return realistic(
+    profile = realistic(
         nmpc,
         lags=lags,
         delay_steps=round(plant.latency_s / nmpc.Ts),
@@ -147,7 +156,22 @@ def realism_for(scenario: Scenario, nmpc: NmpcConfig) -> Realism:
         angle_sigma=math.radians(sensors.noise_angle_deg),
         hitch_sigma=math.radians(hitch) if sensors.hitch_sensor else None,
         d2_plant=params["d2"],
+        speed_feedforward=_feedforward(scenario),
+        controller_lags=None
+        if scenario.spec.controller.lags is None
+        else Lags(*scenario.spec.controller.lags),
     )
+    if not scenario.spec.controller.estimate_drift:
+        return profile
+    assert profile.sensing is not None
+    estimator = replace(profile.sensing.estimator, estimate_drift=True)
+    return replace(profile, sensing=replace(profile.sensing, estimator=estimator))
+
+
+def _feedforward(scenario: Scenario) -> bool:
+    """`[controller] speed_feedforward`; unset: on for the robust controller."""
+    stated = scenario.spec.controller.speed_feedforward
+    return True if stated is None else stated
 
 
 def with_side_slope(base: Realism, drift: tuple[float, float], estimate: bool = True) -> Realism:
