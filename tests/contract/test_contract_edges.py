@@ -12,13 +12,24 @@ from typing import Any
 
 import pytest
 
-from contract import ConfigMessage, ContractError, EcuStatus, SolveRequest, decode, encode
-from contract.fields import integer, matrix, plain_json
+from contract import (
+    Command,
+    ConfigMessage,
+    ContractError,
+    EcuStatus,
+    GatewayAck,
+    Plan,
+    PlantState,
+    SolveRequest,
+    decode,
+    encode,
+)
+from contract.fields import MAX_SEQ, integer, matrix, plain_json, text
 from contract.mailbox import Mailbox
 from contract.measurement import MAX_VALUE, Measurement, Reading, StateEstimate
 from contract.messages import MAX_RATE
 from contract.runs import RunTracker
-from contract.zenoh_config import loopback, with_auth
+from contract.zenoh_config import ZenohEndpoints, loopback, with_auth
 from contract.zenoh_session import check_safe, config_from, open_session
 
 STATE = (1.0, 2.0, 0.3, 0.1, -0.05, 0.2)
@@ -194,3 +205,132 @@ def test_a_remote_endpoint_is_refused_unless_allowed() -> None:
         check_safe(config_from(REMOTE, allow_remote=True))
     with pytest.raises(ContractError, match="not on loopback"):
         open_session(REMOTE)  # refused before any session opens
+
+
+def test_a_payload_of_another_type_is_refused_for_its_type() -> None:
+    for other in (Command(1, 0.1, (1.0, 0.0, 0.0)), ECU):
+        for expected in (Plan, SolveRequest, PlantState):
+            with pytest.raises(ContractError, match=f"expected a '{expected.TYPE}' payload"):
+                decode(encode(other), expected)
+
+
+def test_an_unsupported_version_is_shown_to_20_characters() -> None:
+    with pytest.raises(ContractError, match=r"version abcdefghijklmnopqrst;"):
+        decode(_with(ECU, version="abcdefghijklmnopqrstuvwxyz"), EcuStatus)
+
+
+def test_text_is_at_most_200_characters_by_default() -> None:
+    assert text("t" * 200, "n") == "t" * 200
+    with pytest.raises(ContractError, match="at most 200 characters"):
+        text("t" * 201, "n")
+
+
+def test_a_matrix_must_be_a_list_of_rows_of_exactly_its_columns() -> None:
+    with pytest.raises(ContractError, match="'m' must be a list of at most"):
+        matrix("abc", "m", 1)
+    with pytest.raises(ContractError, match=r"'m'\[0\] must be a list of 2 numbers"):
+        matrix([[0.0, 1.0, 2.0]], "m", 2)
+
+
+def test_free_form_integers_up_to_2_53_are_exact_and_accepted() -> None:
+    assert plain_json(MAX_SEQ, "x") == MAX_SEQ
+    with pytest.raises(ContractError, match="too large"):
+        plain_json(MAX_SEQ + 1, "x")
+
+
+def test_a_large_integer_that_needs_no_digit_correction_is_sized_right() -> None:
+    with pytest.raises(ContractError, match="<31-digit integer>"):
+        integer(2 * 10**30, "n")
+
+
+def test_a_mailbox_holds_64_items_by_default() -> None:
+    box: Mailbox[int] = Mailbox()
+    assert [box.offer(i) for i in range(65)] == [True] * 64 + [False]
+
+
+def test_times_are_0_to_1e9_s() -> None:
+    reading = Reading("gnss", 1e9, {"x": 1.0})
+    assert Reading.from_payload(reading.to_payload(), "r").t == 1e9
+    estimate = StateEstimate(1, 1e9, 0.1, 0.1, STATE, STATE)
+    assert decode(encode(estimate), StateEstimate).t == 1e9
+    for message, kind in (
+        (Measurement(1, 1e9 + 0.5, ()), Measurement),
+        (Measurement(1, -0.5, ()), Measurement),
+        (StateEstimate(1, -0.5, 0.1, 0.1, STATE, STATE), StateEstimate),
+        (GatewayAck(1, -0.5, 0), GatewayAck),
+    ):
+        with pytest.raises(ContractError, match="'t'"):
+            decode(encode(message), kind)
+
+
+def test_a_reading_without_its_optional_std_and_quality_is_accepted() -> None:
+    r = Reading.from_payload({"sensor": "gamma", "t": 0.1, "values": {"gamma": 0.2}}, "r")
+    assert (r.std, r.quality) == ({}, "fixed")
+
+
+def test_vectors_of_the_wrong_length_are_a_programming_error_on_encoding() -> None:
+    for message in (
+        Measurement(1, 0.1, (), u_applied=(1.0, 2.0)),
+        StateEstimate(1, 0.1, 0.1, 0.1, STATE[:5], STATE),
+        StateEstimate(1, 0.1, 0.1, 0.1, STATE, STATE[:5]),
+        PlantState(1, 0.1, STATE[:5]),
+    ):
+        with pytest.raises(ValueError):
+            encode(message)
+
+
+def test_only_measurement_layout_1_is_read() -> None:
+    payload = json.loads(encode(Measurement(1, 0.1, ())))
+    for layout in (0, 2):
+        with pytest.raises(ContractError, match="measurement layout"):
+            decode(json.dumps({**payload, "layout": layout}).encode(), Measurement)
+
+
+def test_a_state_estimate_counts_0_accepted_readings_by_default_and_needs_an_object() -> None:
+    assert StateEstimate(1, 0.1, 0.1, 0.1, STATE, STATE).accepted == 0
+    payload = json.loads(encode(StateEstimate(1, 0.1, 0.1, 0.1, STATE, STATE)))
+    with pytest.raises(ContractError, match="'rejected' must be an object"):
+        decode(json.dumps({**payload, "rejected": [1, 2]}).encode(), StateEstimate)
+
+
+@pytest.mark.parametrize(
+    ("entry", "ok"),
+    [
+        (("x_t", 1e6), True),
+        (("x_t", 1e6 + 0.5), False),
+        (("theta_r", 1e4), True),
+        (("theta_r", 1e4 + 0.5), False),
+    ],
+)
+def test_state_bounds_are_1e6_m_and_1e4_rad(entry: tuple[str, float], ok: bool) -> None:
+    names = ("x_t", "y_t", "theta_r", "gamma", "beta", "phi")
+    x = tuple(entry[1] if n == entry[0] else v for n, v in zip(names, STATE, strict=True))
+    payload = encode(PlantState(1, 0.1, x))
+    if ok:
+        assert decode(payload, PlantState).x == x
+    else:
+        with pytest.raises(ContractError, match="'state' is out of range"):
+            decode(payload, PlantState)
+
+
+def test_plant_state_time_is_at_most_1e9_s() -> None:
+    assert decode(encode(PlantState(1, 1e9, STATE)), PlantState).t == 1e9
+    with pytest.raises(ContractError, match="'t'"):
+        decode(encode(PlantState(1, 1e9 + 0.5, STATE)), PlantState)
+
+
+@pytest.mark.parametrize(
+    "message",
+    [
+        PlantState(1, 0.1, STATE),
+        SolveRequest(STATE),
+        GatewayAck(1, 0.1, 0),
+        ConfigMessage(),
+        ZenohEndpoints(),
+    ],
+    ids=lambda m: type(m).__name__,
+)
+def test_every_message_is_frozen(message: Any) -> None:
+    field = dataclasses.fields(message)[0].name
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        setattr(message, field, None)
