@@ -18,6 +18,7 @@ from contract import (
     ContractError,
     EcuStatus,
     GatewayAck,
+    KeySpace,
     Plan,
     PlantState,
     SolveRequest,
@@ -334,3 +335,67 @@ def test_every_message_is_frozen(message: Any) -> None:
     field = dataclasses.fields(message)[0].name
     with pytest.raises(dataclasses.FrozenInstanceError):
         setattr(message, field, None)
+
+
+def test_unknown_field_names_are_shown_to_40_characters() -> None:
+    name = "u" * 39 + "vw"
+    with pytest.raises(ContractError, match=r"unknown field\(s\) \['" + "u" * 39 + "v'\\]"):
+        decode(_with(ECU, **{name: 1}), EcuStatus)
+
+
+def test_a_matrix_row_shorter_than_its_columns_is_refused() -> None:
+    with pytest.raises(ContractError, match=r"'m'\[0\] must be a list of 2 numbers"):
+        matrix([[0.0]], "m", 2)
+
+
+def test_free_form_json_checks_every_value_after_a_text_or_null() -> None:
+    for value in ([math.inf, "x"], [math.inf, None], [math.inf, True]):
+        with pytest.raises(ContractError, match="must be finite"):
+            plain_json(value, "changes")
+
+
+def test_key_spaces_are_frozen() -> None:
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        KeySpace().prefix = "x"  # type: ignore[misc]
+
+
+def test_a_full_mailbox_of_more_than_256_items_refuses_an_offer() -> None:
+    box: Mailbox[int] = Mailbox(maxlen=300)
+    assert all(box.offer(i) for i in range(300))
+    assert not box.offer(300) and len(box) == 300 and box.dropped == 0
+
+
+def test_estimate_and_status_times_are_not_negative() -> None:
+    with pytest.raises(ContractError, match="'t_est'"):
+        decode(encode(StateEstimate(1, 0.1, -0.5, 0.1, STATE, STATE)), StateEstimate)
+    with pytest.raises(ContractError, match="'t'"):
+        decode(_with(ECU, t=-0.5), EcuStatus)
+
+
+def test_a_plan_of_300_steps_is_accepted() -> None:
+    plan = Plan(1, 0.1, 0.1, (STATE,) * 301, ((1.0, 0.0, 0.0),) * 300)
+    assert len(decode(encode(plan), Plan).inputs) == 300
+
+
+def test_a_config_message_is_ok_by_default() -> None:
+    assert ConfigMessage().ok is True
+
+
+def test_a_run_id_parsed_twice_is_the_same_run() -> None:
+    tracker = RunTracker()
+    tracker.classify(json.loads('"run-a"'))
+    assert tracker.classify(json.loads('"run-a"')) == "current" and tracker.new_runs == 0
+
+
+@pytest.mark.parametrize("port", [True, "7447", 7447.0, 0, 65536])
+def test_a_port_must_be_an_integer_1_to_65535(port: object) -> None:
+    with pytest.raises(ContractError, match=r"port must be an integer in 1\.\.65535"):
+        loopback(port)  # type: ignore[arg-type]
+
+
+def test_multicast_scouting_must_be_false_not_null() -> None:
+    config = json.loads(REMOTE.replace("192.0.2.1", "127.0.0.1"))
+    for enabled in (None, True):
+        config["scouting"]["multicast"]["enabled"] = enabled
+        with pytest.raises(ContractError, match="scouting/multicast/enabled to false"):
+            config_from(json.dumps(config))
