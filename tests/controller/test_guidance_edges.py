@@ -1,0 +1,29 @@
+"""Guidance edges the (partial) full mutation run of controller/guidance.py found untested, with
+the real baseline solver of test_guidance_path_units (N = 10)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from test_guidance_path_units import CFG, FIELD, _plant
+
+from controller.baseline import BaselineSolver
+from controller.guidance import Guidance
+
+
+@pytest.fixture(scope="module")
+def solver() -> BaselineSolver:
+    return BaselineSolver(CFG)
+
+
+@pytest.mark.parametrize(
+    ("y", "heading_deg", "approach"),
+    [(0.29, 0.0, False), (0.31, 0.0, True), (0.0, 9.5, False), (0.0, 10.5, True)],
+)
+def test_a_start_within_0_3_m_and_10_deg_of_the_path_start_needs_no_approach(
+    solver: BaselineSolver, y: float, heading_deg: float, approach: bool
+) -> None:
+    g = Guidance(CFG, FIELD, solver)
+    g.step(_plant(y=y, theta=math.radians(heading_deg)), 0)
+    assert (g.approach_m > 0.0) is approach
