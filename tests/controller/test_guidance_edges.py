@@ -36,3 +36,9 @@ def test_the_stall_stop_comes_after_10_s_of_standing_not_sooner(solver: Baseline
     modes = [g.step(_plant(x=1.0), k).mode for k in range(100)]
     assert set(modes) == {MODE_NMPC}  # 9.9 s of standing: not yet
     assert g.step(_plant(x=1.0), 100).mode == MODE_STOP
+
+
+def test_a_guidance_command_is_frozen(solver: BaselineSolver) -> None:
+    cmd = Guidance(CFG, FIELD, solver).step(_plant(), 0)
+    with pytest.raises(AttributeError):
+        cmd.mode = MODE_STOP  # type: ignore[misc]
