@@ -32,13 +32,16 @@ def steady_hitch_angle(d1: float, d2: float, kappa: float) -> float:
 
 def steady_turn(vehicle: VehicleParams, kappa: float) -> tuple[float, float, float, float]:
     """(beta, gamma, phi, front-axle radius) of the vehicle whose trailer axle drives a circle
-    of curvature kappa (+ left), with gamma = phi; on a straight (0, 0, 0, inf)."""
+    of curvature kappa (+ left), with gamma = phi; on a straight (0, 0, 0, inf). A curve so tight
+    that the hitch is nearer the centre than d1 (sqrt(R^2 + d2^2) < d1) has no steady circle: the
+    rear axle is then taken at the centre, the limit steady_hitch_angle clamps to as well (beta
+    with asin(1)), so a feedforward on such a reference gets a finite, bounded value, not a crash."""
     if kappa == 0.0:
         return 0.0, 0.0, 0.0, math.inf
     p, radius = vehicle, 1.0 / abs(kappa)
     beta = steady_hitch_angle(p.d1, p.d2, abs(kappa))
     # centre at the origin, rear axle at (R_r, 0) heading +y: the joint is L_r ahead of it
-    rear = math.sqrt(radius**2 + p.d2**2 - p.d1**2)
+    rear = math.sqrt(max(0.0, radius**2 + p.d2**2 - p.d1**2))  # 0: no steady circle (above)
     gamma = 0.0
     for _ in range(FIXED_POINT_ITERATIONS):
         front = (rear - p.L_f * math.sin(gamma), p.L_r + p.L_f * math.cos(gamma))
