@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
+from controller.buffered import Buffered
 from controller.fast_stage import rk4_steps
 from controller.model import ACTUATED_STATE_NAMES, NU, NX, VehicleParams, actuated_xdot
 
@@ -47,31 +48,22 @@ class Lags:
 
 
 class Predictor:
-    """x(t0) -> x(t1) under a known input, with its Jacobian (RK4 on the actuated model)."""
+    """x(t0) -> x(t1) under a known input (RK4 on the actuated model), one CasADi Function built
+    once and called through bound buffers; `symbolic` lets the EKF build its own map on it."""
 
     def __init__(self, vehicle: VehicleParams, lags: Lags) -> None:
         x, u, dt = ca.SX.sym("x", NXA), ca.SX.sym("u", NU), ca.SX.sym("dt")
         f = ca.Function("f", [x, u], [_xdot(vehicle, lags, x, u)])
         steps = 4
         xn = rk4_steps(f, x, u, dt / steps, steps)
-        self._step = ca.Function("F", [x, u, dt], [xn])
-        self._step_jac = ca.Function("FA", [x, u, dt], [xn, ca.jacobian(xn, x)])
-        self.symbolic = (x, u, dt, xn)  # for callers that fuse an output map into one call
+        self._step = Buffered(ca.Function("F", [x, u, dt], [xn]))
+        self.symbolic = (x, u, dt, xn)  # one RK4 call (pieces() splits longer spans)
         self.lags = lags
 
     def step(self, x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-        for h in _pieces(dt):
-            x = np.asarray(self._step(x, u, h)).ravel()
+        for h in pieces(dt):
+            (x,) = self._step(x, u, h)
         return x
-
-    def step_with_jacobian(
-        self, x: np.ndarray, u: np.ndarray, dt: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        A = np.eye(NXA)
-        for h in _pieces(dt):
-            xn, J = self._step_jac(x, u, h)
-            x, A = np.asarray(xn).ravel(), np.asarray(J) @ A
-        return x, A
 
 
 def _xdot(vehicle: VehicleParams, lags: Lags, x: ca.SX, u: ca.SX) -> ca.SX:
@@ -96,7 +88,7 @@ def extended(x: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
     return xa
 
 
-def _pieces(dt: float) -> list[float]:
+def pieces(dt: float) -> list[float]:
     """Split dt so each RK4 call (4 substeps) spans at most 4 * MAX_SUBSTEP_S."""
     n = max(1, int(np.ceil(dt / (4 * MAX_SUBSTEP_S) - 1e-9)))
     return [dt / n] * n if dt > 0 else []

@@ -26,9 +26,10 @@ import casadi as ca
 import numpy as np
 
 from contract.measurement import Reading
+from controller import kalman_update
+from controller.buffered import Buffered
 from controller.delay import (
     D2,
-    MAX_SUBSTEP_S,
     NXA,
     WX,
     WY,
@@ -36,6 +37,7 @@ from controller.delay import (
     Lags,
     Predictor,
     extended,
+    pieces,
 )
 from controller.model import ACTUATED_STATE_NAMES, VehicleParams
 
@@ -57,6 +59,7 @@ CHI2_999 = {1: 10.83, 2: 13.82, 3: 16.27}  # chi-square 99.9 % quantiles by dime
 POSITION_LIMIT = 1e5
 ANGLE_LIMIT = math.pi / 2
 HEADING_LIMIT = math.pi + 1e-9  # headings arrive wrapped
+STATE_INDEX = {name: ACTUATED_STATE_NAMES.index(name) for name in ("gamma", "phi", "beta")}
 MAX_STD = {"gnss": 100.0, "heading": 1.0, "gamma": 1.0, "phi": 1.0, "beta": 1.0}
 
 
@@ -152,16 +155,18 @@ class Ekf:
     ) -> None:
         self.config, self.vehicle, self.history = config, vehicle, history
         self.predictor = predictor or Predictor(vehicle, config.lags)
-        self._antenna = _antenna(vehicle, config.gnss_body, config.gnss_lever_arm)
+        antenna = _antenna(vehicle, config.gnss_body, config.gnss_lever_arm)
+        self._antenna = Buffered(antenna)
         x, u, dt, xn = self.predictor.symbolic
-        h, H = self._antenna(xn)
-        # one call per step: the prediction, its Jacobian and the antenna map at the prediction
-        flat = ca.vertcat(xn, ca.vec(ca.jacobian(xn, x)), h, ca.vec(H))  # one output, one copy
-        self._predict_h = ca.Function("predict_h", [x, u, dt], [flat])
+        h, H = antenna(xn)
+        # one call per RK4 piece: the step, its Jacobian and the antenna map at the step's end
+        propagate = ca.Function("propagate", [x, u, dt], [xn, ca.jacobian(xn, x), h, H])
+        self._propagate = Buffered(propagate)
         initial, process = _model_error_stds(config)
         self._q = np.concatenate([config.process_std, process]) ** 2
         self.x: np.ndarray | None = None  # None until initialised
         self.P = np.diag(np.concatenate([config.initial_std, initial]) ** 2)
+        self._no_gnss = np.zeros((kalman_update.GNSS_ROWS, NXA))  # no fix in an update
         self.t = 0.0
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
@@ -250,18 +255,18 @@ class Ekf:
         self.x, self.P, _ = self._predicted(t)
         self.t = max(self.t, t)
 
-    def _predicted(self, t: float) -> tuple[np.ndarray, np.ndarray, tuple | None]:
-        """x, P at t, and the antenna's (h, H) there when they came with the prediction."""
+    def _predicted(self, t: float) -> tuple[np.ndarray, np.ndarray, list[np.ndarray] | None]:
+        """x, P at t under the commands in force since the estimate's time stamp, and the
+        antenna's [h, H] there (None: no prediction, t is the estimate's own time)."""
         assert self.x is not None
-        x, P = self.x, self.P
-        segments = self.history.segments(self.t, t)
-        antenna = None
-        for i, (dt, u) in enumerate(segments):
-            if i == len(segments) - 1 and dt <= 4 * MAX_SUBSTEP_S + 1e-9:
-                x, A, antenna = _unpack(np.asarray(self._predict_h(x, u, dt)).ravel())
-            else:
-                x, A = self.predictor.step_with_jacobian(x, u, dt)
-            P = A @ P @ A.T + np.diag(self._q * dt)
+        x, P, antenna = self.x, self.P, None
+        for dt, u in self.history.segments(self.t, t):
+            A: np.ndarray | None = None
+            for h in pieces(dt):
+                x, J, *antenna = self._propagate(x, u, h)
+                A = J if A is None else J @ A
+            if A is not None:
+                P = A @ P @ A.T + np.diag(self._q * dt)
         return x, P, antenna
 
     def _fuse(self, group: list[Reading]) -> None:
@@ -270,50 +275,40 @@ class Ekf:
         if self.x is None:
             return
         x, P, antenna = self._predicted(group[0].t)
-        if antenna is None and any(r.sensor == "gnss" for r in group):
-            h, H = self._antenna(x)
-            antenna = (np.asarray(h).ravel(), np.asarray(H))
-        parts = []
+        nu: list[float] = []  # the GNSS fix's rows first, then the angles' (kalman_update)
+        variance: list[float] = []
+        H_gnss, states = self._no_gnss, []
         for r in group:
-            z, h, H, std = self._model(r, x, antenna)
-            nu = z - h
             if r.sensor == "gnss":
-                nu[2] = (nu[2] + math.pi) % (2 * math.pi) - math.pi  # headings arrive wrapped
-            if self.config.gating and _distance2(nu, H, P, std) > CHI2_999[len(nu)]:
+                h, H = antenna or self._antenna(x)
+                innovation, var = _gnss_innovation(r, h)
+                (distance2,) = kalman_update.gnss_gate()(P, H, innovation, var)
+                limit = CHI2_999[3]
+            else:
+                i = STATE_INDEX[r.sensor]
+                innovation = [r.values[r.sensor] - float(x[i])]
+                var = [max(r.std.get(r.sensor, math.radians(0.1)), 1e-6) ** 2]
+                distance2 = innovation[0] ** 2 / (P[i, i] + var[0])
+                limit = CHI2_999[1]
+            if self.config.gating and distance2 > limit:
                 self._reject(r, "outlier")
                 continue
-            parts.append((r, nu, H, std))
-        if not parts:
-            return
-        nu = np.concatenate([p[1] for p in parts])
-        H = np.vstack([p[2] for p in parts])
-        R = np.diag(np.concatenate([p[3] for p in parts]) ** 2)
-        PHt = P @ H.T
-        K = np.linalg.solve(H @ PHt + R, PHt.T).T
-        self.x = x + K @ nu
-        nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
-        self.x[D2] = min(max(self.x[D2], 0.5 * nominal), 2.0 * nominal)
-        P = P - K @ PHt.T
-        self.P = 0.5 * (P + P.T)  # symmetric; positive definite while R > 0
-        self.t = max(self.t, group[0].t)
-        self.accepted += len(parts)
-        if any(p[0].sensor == "gnss" for p in parts):
-            self.last_position_t = group[0].t
-
-    def _model(
-        self, r: Reading, x: np.ndarray, antenna: tuple | None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Measured z, predicted h(x), Jacobian H and sigma of one reading."""
-        if r.sensor == "gnss":
-            assert antenna is not None
-            z = np.array([r.values["x"], r.values["y"], r.values["heading"]])
-            std = np.array([r.std.get(k, 0.01) for k in ("x", "y", "heading")])
-            return z, antenna[0], antenna[1], np.maximum(std, 1e-6)
-        i = ACTUATED_STATE_NAMES.index(r.sensor)
-        H = np.zeros((1, NXA))
-        H[0, i] = 1.0
-        std = np.array([max(r.std.get(r.sensor, math.radians(0.1)), 1e-6)])
-        return np.array([r.values[r.sensor]]), x[i : i + 1].copy(), H, std
+            if r.sensor == "gnss":
+                H_gnss, nu, variance = H, innovation + nu, var + variance
+            else:
+                states.append(i)
+                nu.extend(innovation)
+                variance.extend(var)
+            self.accepted += 1
+        if nu:
+            gnss = H_gnss is not self._no_gnss
+            update = kalman_update.update(gnss, tuple(states))
+            self.x, self.P = update(x, P, H_gnss, nu, variance)
+            nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
+            self.x[D2] = min(max(self.x[D2], 0.5 * nominal), 2.0 * nominal)
+            self.t = max(self.t, group[0].t)
+            if gnss:
+                self.last_position_t = group[0].t
 
     @property
     def std(self) -> np.ndarray:
@@ -359,20 +354,10 @@ def _same_time(batch: list[Reading]) -> list[list[Reading]]:
     return groups
 
 
-def _unpack(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    """x_next, its Jacobian A, and the antenna's (h, H) from predict_h's single output."""
-    n = NXA
-    x = flat[:n]
-    A = flat[n : n + n * n].reshape(n, n, order="F")  # CasADi is column-major
-    h = flat[n + n * n : n + n * n + 3]
-    H = flat[n + n * n + 3 :].reshape(3, n, order="F")
-    return x, A, (h, H)
-
-
-def _distance2(nu: np.ndarray, H: np.ndarray, P: np.ndarray, std: np.ndarray) -> float:
-    """Squared Mahalanobis distance of an innovation (scalar shortcut for one-row readings)."""
-    if len(nu) == 1:
-        i = int(np.argmax(H[0]))
-        return float(nu[0] ** 2 / (P[i, i] + std[0] ** 2))
-    S = H @ P @ H.T + np.diag(std**2)
-    return float(nu @ np.linalg.solve(S, nu))
+def _gnss_innovation(r: Reading, h: np.ndarray) -> tuple[list[float], list[float]]:
+    """The fix's innovation against the antenna's predicted [x, y, heading] and its variances."""
+    v = r.values
+    innovation = [v["x"] - float(h[0]), v["y"] - float(h[1]), v["heading"] - float(h[2])]
+    innovation[2] = (innovation[2] + math.pi) % (2 * math.pi) - math.pi  # headings arrive wrapped
+    var = [max(r.std.get(k, 0.01), 1e-6) ** 2 for k in ("x", "y", "heading")]
+    return innovation, var
