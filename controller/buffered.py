@@ -1,7 +1,7 @@
 """A CasADi Function called through numpy buffers bound once.
 
-A casadi.Function called from Python converts each argument to a DM and each result back: about
-60 µs per call on an idle host (150-250 µs loaded), more than the arithmetic of the EKF's
+A casadi.Function called from Python converts each argument to a DM and each result back: 150-250
+µs per call on the loaded 2-core development machine, more than the arithmetic of the EKF's
 prediction. Function.buffer() binds numpy arrays to the inputs and outputs once; a call is then a
 copy in, the evaluation and a copy out (a few µs)."""
 

@@ -20,6 +20,7 @@ import itertools
 import logging
 import math
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -275,40 +276,41 @@ class Ekf:
         if self.x is None:
             return
         x, P, antenna = self._predicted(group[0].t)
-        nu: list[float] = []  # the GNSS fix's rows first, then the angles' (kalman_update)
-        variance: list[float] = []
-        H_gnss, states = self._no_gnss, []
-        for r in group:
-            if r.sensor == "gnss":
-                h, H = antenna or self._antenna(x)
-                innovation, var = _gnss_innovation(r, h)
-                (distance2,) = kalman_update.gnss_gate()(P, H, innovation, var)
-                limit = CHI2_999[3]
-            else:
-                i = STATE_INDEX[r.sensor]
-                innovation = [r.values[r.sensor] - float(x[i])]
-                var = [max(r.std.get(r.sensor, math.radians(0.1)), 1e-6) ** 2]
-                distance2 = innovation[0] ** 2 / (P[i, i] + var[0])
-                limit = CHI2_999[1]
-            if self.config.gating and distance2 > limit:
-                self._reject(r, "outlier")
-                continue
-            if r.sensor == "gnss":
-                H_gnss, nu, variance = H, innovation + nu, var + variance
-            else:
-                states.append(i)
-                nu.extend(innovation)
-                variance.extend(var)
-            self.accepted += 1
-        if nu:
-            gnss = H_gnss is not self._no_gnss
-            update = kalman_update.update(gnss, tuple(states))
-            self.x, self.P = update(x, P, H_gnss, nu, variance)
-            nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
-            self.x[D2] = min(max(self.x[D2], 0.5 * nominal), 2.0 * nominal)
-            self.t = max(self.t, group[0].t)
-            if gnss:
-                self.last_position_t = group[0].t
+        rows = [_Rows.of(r, x, antenna or self._antenna) for r in group]
+        rows.sort(key=lambda row: row.state >= 0)  # the fix first (kalman_update.update)
+        while rows:
+            x_next, P_next, distance2 = self._update(x, P, rows)
+            failed = [
+                row
+                for row, d in zip(rows, distance2, strict=True)
+                if self.config.gating and d > CHI2_999[len(row.nu)]
+            ]
+            if not failed:
+                break
+            for row in failed:
+                self._reject(row.reading, "outlier")
+            rows = [row for row in rows if row not in failed]
+        if not rows:
+            return
+        nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
+        x_next[D2] = min(max(x_next[D2], 0.5 * nominal), 2.0 * nominal)
+        self.x, self.P = x_next, P_next
+        self.t = max(self.t, group[0].t)
+        self.accepted += len(rows)
+        if rows[0].state < 0:
+            self.last_position_t = group[0].t
+
+    def _update(
+        self, x: np.ndarray, P: np.ndarray, rows: list[_Rows]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x+, P+ by all of rows (the fix first) and each one's squared Mahalanobis distance."""
+        gnss = rows[0].state < 0
+        update = kalman_update.update(gnss, tuple(row.state for row in rows[gnss:]))
+        H_gnss = rows[0].H if gnss else self._no_gnss
+        nu = [v for row in rows for v in row.nu]
+        var = [v for row in rows for v in row.var]
+        x_next, P_next, distance2 = update(x, P, H_gnss, nu, var)
+        return x_next, P_next, distance2
 
     @property
     def std(self) -> np.ndarray:
@@ -352,6 +354,30 @@ def _same_time(batch: list[Reading]) -> list[list[Reading]]:
         else:
             groups.append([r])
     return groups
+
+
+@dataclass(frozen=True, eq=False)
+class _Rows:
+    """One reading's rows in an update: its innovation, variances and, for a GNSS fix (state
+    -1), the antenna's Jacobian; a directly measured state's index otherwise (a unit row)."""
+
+    reading: Reading
+    state: int
+    nu: list[float]
+    var: list[float]
+    H: np.ndarray | None = None
+
+    @classmethod
+    def of(
+        cls, r: Reading, x: np.ndarray, antenna: list[np.ndarray] | Callable[..., list[np.ndarray]]
+    ) -> _Rows:
+        if r.sensor == "gnss":
+            h, H = antenna if isinstance(antenna, list) else antenna(x)
+            nu, var = _gnss_innovation(r, h)
+            return cls(r, -1, nu, var, H)
+        i = STATE_INDEX[r.sensor]
+        var = max(r.std.get(r.sensor, math.radians(0.1)), 1e-6) ** 2
+        return cls(r, i, [r.values[r.sensor] - float(x[i])], [var])
 
 
 def _gnss_innovation(r: Reading, h: np.ndarray) -> tuple[list[float], list[float]]:
