@@ -305,7 +305,8 @@ class Ekf:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x+, P+ by all of rows (the fix first) and each one's squared Mahalanobis distance."""
         gnss = rows[0].state < 0
-        update = kalman_update.update(gnss, tuple(row.state for row in rows[gnss:]))
+        angles = rows[1:] if gnss else rows
+        update = kalman_update.update(gnss, tuple(row.state for row in angles))
         H_gnss = rows[0].H if gnss else self._no_gnss
         nu = [v for row in rows for v in row.nu]
         var = [v for row in rows for v in row.var]
