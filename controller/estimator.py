@@ -20,15 +20,17 @@ import itertools
 import logging
 import math
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from contract.measurement import Reading
+from controller import kalman_update
+from controller.buffered import Buffered
 from controller.delay import (
     D2,
-    MAX_SUBSTEP_S,
     NXA,
     WX,
     WY,
@@ -36,6 +38,7 @@ from controller.delay import (
     Lags,
     Predictor,
     extended,
+    pieces,
 )
 from controller.model import ACTUATED_STATE_NAMES, VehicleParams
 
@@ -57,6 +60,7 @@ CHI2_999 = {1: 10.83, 2: 13.82, 3: 16.27}  # chi-square 99.9 % quantiles by dime
 POSITION_LIMIT = 1e5
 ANGLE_LIMIT = math.pi / 2
 HEADING_LIMIT = math.pi + 1e-9  # headings arrive wrapped
+STATE_INDEX = {name: ACTUATED_STATE_NAMES.index(name) for name in ("gamma", "phi", "beta")}
 MAX_STD = {"gnss": 100.0, "heading": 1.0, "gamma": 1.0, "phi": 1.0, "beta": 1.0}
 
 
@@ -152,16 +156,18 @@ class Ekf:
     ) -> None:
         self.config, self.vehicle, self.history = config, vehicle, history
         self.predictor = predictor or Predictor(vehicle, config.lags)
-        self._antenna = _antenna(vehicle, config.gnss_body, config.gnss_lever_arm)
+        antenna = _antenna(vehicle, config.gnss_body, config.gnss_lever_arm)
+        self._antenna = Buffered(antenna)
         x, u, dt, xn = self.predictor.symbolic
-        h, H = self._antenna(xn)
-        # one call per step: the prediction, its Jacobian and the antenna map at the prediction
-        flat = ca.vertcat(xn, ca.vec(ca.jacobian(xn, x)), h, ca.vec(H))  # one output, one copy
-        self._predict_h = ca.Function("predict_h", [x, u, dt], [flat])
+        h, H = antenna(xn)
+        # one call per RK4 piece: the step, its Jacobian and the antenna map at the step's end
+        propagate = ca.Function("propagate", [x, u, dt], [xn, ca.jacobian(xn, x), h, H])
+        self._propagate = Buffered(propagate)
         initial, process = _model_error_stds(config)
         self._q = np.concatenate([config.process_std, process]) ** 2
         self.x: np.ndarray | None = None  # None until initialised
         self.P = np.diag(np.concatenate([config.initial_std, initial]) ** 2)
+        self._no_gnss = np.zeros((kalman_update.GNSS_ROWS, NXA))  # no fix in an update
         self.t = 0.0
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
@@ -250,18 +256,18 @@ class Ekf:
         self.x, self.P, _ = self._predicted(t)
         self.t = max(self.t, t)
 
-    def _predicted(self, t: float) -> tuple[np.ndarray, np.ndarray, tuple | None]:
-        """x, P at t, and the antenna's (h, H) there when they came with the prediction."""
+    def _predicted(self, t: float) -> tuple[np.ndarray, np.ndarray, list[np.ndarray] | None]:
+        """x, P at t under the commands in force since the estimate's time stamp, and the
+        antenna's [h, H] there (None: no prediction, t is the estimate's own time)."""
         assert self.x is not None
-        x, P = self.x, self.P
-        segments = self.history.segments(self.t, t)
-        antenna = None
-        for i, (dt, u) in enumerate(segments):
-            if i == len(segments) - 1 and dt <= 4 * MAX_SUBSTEP_S + 1e-9:
-                x, A, antenna = _unpack(np.asarray(self._predict_h(x, u, dt)).ravel())
-            else:
-                x, A = self.predictor.step_with_jacobian(x, u, dt)
-            P = A @ P @ A.T + np.diag(self._q * dt)
+        x, P, antenna = self.x, self.P, None
+        for dt, u in self.history.segments(self.t, t):
+            A: np.ndarray | None = None
+            for h in pieces(dt):
+                x, J, *antenna = self._propagate(x, u, h)
+                A = J if A is None else J @ A
+            if A is not None:
+                P = A @ P @ A.T + np.diag(self._q * dt)
         return x, P, antenna
 
     def _fuse(self, group: list[Reading]) -> None:
@@ -270,50 +276,42 @@ class Ekf:
         if self.x is None:
             return
         x, P, antenna = self._predicted(group[0].t)
-        if antenna is None and any(r.sensor == "gnss" for r in group):
-            h, H = self._antenna(x)
-            antenna = (np.asarray(h).ravel(), np.asarray(H))
-        parts = []
-        for r in group:
-            z, h, H, std = self._model(r, x, antenna)
-            nu = z - h
-            if r.sensor == "gnss":
-                nu[2] = (nu[2] + math.pi) % (2 * math.pi) - math.pi  # headings arrive wrapped
-            if self.config.gating and _distance2(nu, H, P, std) > CHI2_999[len(nu)]:
-                self._reject(r, "outlier")
-                continue
-            parts.append((r, nu, H, std))
-        if not parts:
+        rows = [_Rows.of(r, x, antenna or self._antenna) for r in group]
+        rows.sort(key=lambda row: row.state >= 0)  # the fix first (kalman_update.update)
+        while rows:
+            x_next, P_next, distance2 = self._update(x, P, rows)
+            failed = [
+                row
+                for row, d in zip(rows, distance2, strict=True)
+                if self.config.gating and d > CHI2_999[len(row.nu)]
+            ]
+            if not failed:
+                break
+            for row in failed:
+                self._reject(row.reading, "outlier")
+            rows = [row for row in rows if row not in failed]
+        if not rows:
             return
-        nu = np.concatenate([p[1] for p in parts])
-        H = np.vstack([p[2] for p in parts])
-        R = np.diag(np.concatenate([p[3] for p in parts]) ** 2)
-        PHt = P @ H.T
-        K = np.linalg.solve(H @ PHt + R, PHt.T).T
-        self.x = x + K @ nu
         nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
-        self.x[D2] = min(max(self.x[D2], 0.5 * nominal), 2.0 * nominal)
-        P = P - K @ PHt.T
-        self.P = 0.5 * (P + P.T)  # symmetric; positive definite while R > 0
+        x_next[D2] = min(max(x_next[D2], 0.5 * nominal), 2.0 * nominal)
+        self.x, self.P = x_next, P_next
         self.t = max(self.t, group[0].t)
-        self.accepted += len(parts)
-        if any(p[0].sensor == "gnss" for p in parts):
+        self.accepted += len(rows)
+        if rows[0].state < 0:
             self.last_position_t = group[0].t
 
-    def _model(
-        self, r: Reading, x: np.ndarray, antenna: tuple | None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Measured z, predicted h(x), Jacobian H and sigma of one reading."""
-        if r.sensor == "gnss":
-            assert antenna is not None
-            z = np.array([r.values["x"], r.values["y"], r.values["heading"]])
-            std = np.array([r.std.get(k, 0.01) for k in ("x", "y", "heading")])
-            return z, antenna[0], antenna[1], np.maximum(std, 1e-6)
-        i = ACTUATED_STATE_NAMES.index(r.sensor)
-        H = np.zeros((1, NXA))
-        H[0, i] = 1.0
-        std = np.array([max(r.std.get(r.sensor, math.radians(0.1)), 1e-6)])
-        return np.array([r.values[r.sensor]]), x[i : i + 1].copy(), H, std
+    def _update(
+        self, x: np.ndarray, P: np.ndarray, rows: list[_Rows]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x+, P+ by all of rows (the fix first) and each one's squared Mahalanobis distance."""
+        gnss = rows[0].state < 0
+        angles = rows[1:] if gnss else rows
+        update = kalman_update.update(gnss, tuple(row.state for row in angles))
+        H_gnss = rows[0].H if gnss else self._no_gnss
+        nu = [v for row in rows for v in row.nu]
+        var = [v for row in rows for v in row.var]
+        x_next, P_next, distance2 = update(x, P, H_gnss, nu, var)
+        return x_next, P_next, distance2
 
     @property
     def std(self) -> np.ndarray:
@@ -359,20 +357,34 @@ def _same_time(batch: list[Reading]) -> list[list[Reading]]:
     return groups
 
 
-def _unpack(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    """x_next, its Jacobian A, and the antenna's (h, H) from predict_h's single output."""
-    n = NXA
-    x = flat[:n]
-    A = flat[n : n + n * n].reshape(n, n, order="F")  # CasADi is column-major
-    h = flat[n + n * n : n + n * n + 3]
-    H = flat[n + n * n + 3 :].reshape(3, n, order="F")
-    return x, A, (h, H)
+@dataclass(frozen=True, eq=False)
+class _Rows:
+    """One reading's rows in an update: its innovation, variances and, for a GNSS fix (state
+    -1), the antenna's Jacobian; a directly measured state's index otherwise (a unit row)."""
+
+    reading: Reading
+    state: int
+    nu: list[float]
+    var: list[float]
+    H: np.ndarray | None = None
+
+    @classmethod
+    def of(
+        cls, r: Reading, x: np.ndarray, antenna: list[np.ndarray] | Callable[..., list[np.ndarray]]
+    ) -> _Rows:
+        if r.sensor == "gnss":
+            h, H = antenna if isinstance(antenna, list) else antenna(x)
+            nu, var = _gnss_innovation(r, h)
+            return cls(r, -1, nu, var, H)
+        i = STATE_INDEX[r.sensor]
+        var = max(r.std.get(r.sensor, math.radians(0.1)), 1e-6) ** 2
+        return cls(r, i, [r.values[r.sensor] - float(x[i])], [var])
 
 
-def _distance2(nu: np.ndarray, H: np.ndarray, P: np.ndarray, std: np.ndarray) -> float:
-    """Squared Mahalanobis distance of an innovation (scalar shortcut for one-row readings)."""
-    if len(nu) == 1:
-        i = int(np.argmax(H[0]))
-        return float(nu[0] ** 2 / (P[i, i] + std[0] ** 2))
-    S = H @ P @ H.T + np.diag(std**2)
-    return float(nu @ np.linalg.solve(S, nu))
+def _gnss_innovation(r: Reading, h: np.ndarray) -> tuple[list[float], list[float]]:
+    """The fix's innovation against the antenna's predicted [x, y, heading] and its variances."""
+    v = r.values
+    innovation = [v["x"] - float(h[0]), v["y"] - float(h[1]), v["heading"] - float(h[2])]
+    innovation[2] = (innovation[2] + math.pi) % (2 * math.pi) - math.pi  # headings arrive wrapped
+    var = [max(r.std.get(k, 0.01), 1e-6) ** 2 for k in ("x", "y", "heading")]
+    return innovation, var
