@@ -45,6 +45,7 @@ from sil.fmu_check import FmuCheckError, check_plant_fmu
 from sil.fmu_locator import fmu_path
 from sil.fmu_plant import FmuError
 from sil.fmu_variables import VariableNames
+from sil.gc_freeze import start_up_heap_frozen
 from sil.mcap_log import McapLog
 from sil.metrics import compute_metrics
 from sil.operator_events import OperatorStop, StartOffset, scenario_stops
@@ -186,7 +187,16 @@ def _realism(config: RunConfig, scenario: Scenario, nmpc: NmpcConfig) -> Realism
         realism = config.realism or realism_for(scenario, nmpc)
     except ValueError as exc:
         raise RunError(f"scenario {scenario.label}: {exc}") from exc
-    return realism if config.robust else realism.with_controller(False)
+    if not config.robust:
+        return realism.with_controller(False)
+    if config.mode == "realtime" and realism.sensing is not None:
+        # real time: the plant applies what the ECU holds as it publishes the state, so the
+        # command computed from that state takes effect one cycle later than in lockstep
+        sensing = replace(
+            realism.sensing, command_delay_s=realism.sensing.command_delay_s + nmpc.Ts
+        )
+        return replace(realism, sensing=sensing)
+    return realism
 
 
 def _first_missing(path: Path) -> Path | None:
@@ -295,7 +305,8 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
         path_end = None
         if nmpc.reference == "path" and config.steps is None:
             path_end = PathEnd(nmpc, reference.states())
-        loop = _run_loop(context, steps, reference, hooks, path_end)
+        with start_up_heap_frozen():  # no 100 ms collector pause mid-run (real time)
+            loop = _run_loop(context, steps, reference, hooks, path_end)
         gateway_counts = components.gateway_counts() or plant.last_gateway_counts
     if loop.exit_reason == "completed" and (error := _output_error(context)):
         loop.exit_reason = f"output_error: {error}"  # failed while the files were closed

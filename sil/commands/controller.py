@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 
 import numpy as np
 import zenoh
@@ -25,6 +26,7 @@ from sil.commands.common import (
     wait_for_interrupt,
     zenoh_config_text,
 )
+from sil.gc_freeze import start_up_heap_frozen
 from sil.realism import realism_for
 
 DEFAULT_PORT = 7448
@@ -44,6 +46,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=("on", "off"),
         help="realistic scenarios: steer by plant/measurement through the EKF (default on) or "
         "by the true plant/state (off)",
+    )
+    parser.add_argument(
+        "--command-delay",
+        type=float,
+        metavar="S",
+        help="robust controller: seconds from a measurement's step to its command taking effect "
+        "at the valves (default: the scenario's latency; a real-time plant that applies what the "
+        "ECU holds as it publishes adds one cycle)",
     )
     parser.add_argument("-v", "--verbose", action="store_true")
     add_zenoh_arguments(parser, default_listen=DEFAULT_PORT, user="controller")
@@ -76,10 +86,19 @@ def _scenario(
     return scenario.label, config, scenario.reference(config.Ts).states(), sensing
 
 
+def _with_command_delay(sensing: SensingConfig | None, delay: float | None) -> SensingConfig | None:
+    if delay is None:
+        return sensing
+    if sensing is None:
+        raise ValueError("--command-delay is for the robust controller (a realistic scenario)")
+    return replace(sensing, command_delay_s=delay)  # validated by SensingConfig: [0, 2] s
+
+
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.verbose)
     try:
         label, config, reference, sensing = _scenario(args)
+        sensing = _with_command_delay(sensing, args.command_delay)
         config = config.updated(
             **({} if args.reference is None else {"reference": args.reference}),
             **({} if args.v_max is None else {"v_max": args.v_max}),
@@ -107,7 +126,8 @@ def run(args: argparse.Namespace) -> int:
             return 1
         with service as svc:
             announce = f"controller: serving {key_space(args).root} (Ctrl-C to stop)"
-            wait_for_interrupt(svc.failed, announce)
+            with start_up_heap_frozen():  # no 100 ms collector pause while serving
+                wait_for_interrupt(svc.failed, announce)
             if svc.failed.is_set():  # a worker ended: the token is withdrawn, exit non-zero
                 print("tractor-sil controller: a worker ended; stopping", file=sys.stderr)
                 return 1

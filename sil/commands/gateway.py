@@ -20,6 +20,7 @@ from sil.commands.common import (
     wait_for_interrupt,
     zenoh_config_text,
 )
+from sil.gc_freeze import start_up_heap_frozen
 
 DEFAULT_PORT = 7449
 
@@ -92,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
             f"gateway: {args.interface}:{args.channel} <-> {config.keys.root} (Ctrl-C to stop)",
             file=sys.stderr,
         )
-        wait_for_interrupt(gateway.failed)
+        with start_up_heap_frozen():  # no 100 ms collector pause in the command path
+            wait_for_interrupt(gateway.failed)
         if gateway.failed.is_set():  # no bus for too long: the token is already withdrawn
             print(f"tractor-sil gateway: {gateway.failure}; stopping", file=sys.stderr)
             return 1
