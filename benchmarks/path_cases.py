@@ -28,26 +28,27 @@ from field_toml import rectangle_field  # noqa: E402
 
 CLI = [sys.executable, "-m", "sil.cli", "closed-loop", "--solver", "fast"]
 
+
+def _five_semicircle_rows(name: str, working_width: float, description: str) -> str:
+    """5 rows x 40 m at the paper's speeds, semicircle turns of radius working_width / 2."""
+    return rectangle_field(
+        name,
+        length=40.0,
+        rows=5,
+        working_width=working_width,
+        description=description,
+        turn="semicircle",
+        v_straight=1.92,
+        v_turn=1.3,
+    )
+
+
 # Near the tightest semicircle the scenario engine accepts (R = 2.4 m; below 2.3 m it refuses).
-TIGHT_FIELD = rectangle_field(
-    "tight-turns",
-    length=40.0,
-    rows=5,
-    working_width=4.8,
-    description="5 rows x 40 m, 4.8 m apart: R = 2.4 m semicircles, near the feasible 2.3 m",
-    turn="semicircle",
-    v_straight=1.92,
-    v_turn=1.3,
+TIGHT_FIELD = _five_semicircle_rows(
+    "tight-turns", 4.8, "5 rows x 40 m, 4.8 m apart: R = 2.4 m semicircles, near the feasible 2.3 m"
 )
-TIGHTER_FIELD = rectangle_field(  # the issue's R = 1 m turns: refused by the scenario engine
-    "tight-turns-r1",
-    length=40.0,
-    rows=5,
-    working_width=2.0,
-    description="5 rows x 40 m, 2 m apart: R = 1 m semicircles",
-    turn="semicircle",
-    v_straight=1.92,
-    v_turn=1.3,
+TIGHTER_FIELD = _five_semicircle_rows(  # the issue's R = 1 m turns: refused by the scenario engine
+    "tight-turns-r1", 2.0, "5 rows x 40 m, 2 m apart: R = 1 m semicircles"
 )
 
 CASES: dict[str, list[str]] = {
