@@ -161,7 +161,11 @@ class Components:
             *("--reference", s.nmpc.reference, "--v-max", repr(s.nmpc.v_max)),
             *(("--allow-reverse",) if s.nmpc.allow_reverse else ()),
             *(("--robust", "on" if s.sensing is not None else "off") if s.realistic else ()),
-            *(("--command-delay", repr(s.sensing.command_delay_s)) if s.sensing else ()),
+            *(
+                ("--command-delay", repr(s.sensing.command_delay_s))
+                if s.sensing is not None
+                else ()
+            ),
         ]
 
     def _gateway_argv(self) -> list[str]:
