@@ -1,20 +1,54 @@
-"""Guidance edges the (partial) full mutation run of controller/guidance.py found untested, with
-the real baseline solver of test_guidance_path_units (N = 10)."""
+"""Guidance edges the full mutation run of controller/guidance.py found untested, with the real
+baseline solver of test_guidance_path_units (N = 10): the on-path start tolerance, the stall
+window, the lead-in's geometry, the controlled point's heading by model, the yaw's branch, the
+path formulation's solves and the records of stops and failures, input and reference checks.
+Solver wrappers only record what the guidance asks or rewrite one real answer."""
 
 from __future__ import annotations
 
+import logging
 import math
+import re
+from collections.abc import Callable
+from dataclasses import replace
 
+import numpy as np
 import pytest
-from test_guidance_path_units import CFG, FIELD, StandingPlans, _plant
+from test_guidance_path_units import (
+    CFG,
+    FIELD,
+    STALL_STEPS,
+    TIME_CFG,
+    StandingPlans,
+    _on_the_first_turn,
+    _plant,
+)
 
 from controller.baseline import BaselineSolver
-from controller.guidance import MODE_NMPC, MODE_STOP, Guidance
+from controller.config import NmpcConfig
+from controller.guidance import (
+    APPROACH_ALIGN_M,
+    MODE_FALLBACK,
+    MODE_NMPC,
+    MODE_STOP,
+    Guidance,
+    steady_hitch_angle,
+    validate_input,
+    validate_plant_state,
+)
+from controller.model import NU, NX, controller_to_plant
+from controller.reference import Arc, Line, sample_path
+from controller.solver_api import SolveResult
 
 
 @pytest.fixture(scope="module")
 def solver() -> BaselineSolver:
     return BaselineSolver(CFG)
+
+
+@pytest.fixture(scope="module")
+def time_solver() -> BaselineSolver:
+    return BaselineSolver(TIME_CFG)
 
 
 @pytest.mark.parametrize(
@@ -42,3 +76,434 @@ def test_a_guidance_command_is_frozen(solver: BaselineSolver) -> None:
     cmd = Guidance(CFG, FIELD, solver).step(_plant(), 0)
     with pytest.raises(AttributeError):
         cmd.mode = MODE_STOP  # type: ignore[misc]
+
+
+# -- from the full mutation run: inputs, references, step indices --------------------------------
+
+
+def test_angles_just_inside_pi_half_are_physical_states() -> None:
+    inside = math.pi / 2 - 1e-9
+    validate_plant_state(_plant(gamma=inside, beta=-inside, phi=inside))
+
+
+@pytest.mark.parametrize(
+    ("state", "message"),
+    [
+        (_plant(theta=2e5), r"plant theta_r = 200000.0 rad beyond ±1000 rad"),  # not a position
+        (_plant(x=2e5, y=7.0, theta=0.5), re.escape(f"plant position {np.array([2e5, 7.0])} ")),
+    ],
+)
+def test_a_yaw_is_not_a_position_and_the_position_message_shows_x_and_y(
+    state: np.ndarray, message: str
+) -> None:
+    with pytest.raises(ValueError, match=message):
+        validate_plant_state(state)
+
+
+@pytest.mark.parametrize("state", [["a"] * 5, ["a"] * 7, {"x": 1.0}, [[0.0] * 6] * 2])
+def test_a_non_numeric_plant_state_of_any_shape_is_named_so(
+    solver: BaselineSolver, state: object
+) -> None:
+    g = Guidance(CFG, FIELD, solver)
+    with pytest.raises(ValueError, match=r"plant state (is not numeric|must have shape)"):
+        g.step(state, 0)  # type: ignore[arg-type]
+    assert not g.stopping
+
+
+@pytest.mark.parametrize("u", [["a", 0, 0], {"v": 1.0}, object()])
+def test_a_non_numeric_input_is_named_so(u: object) -> None:
+    with pytest.raises(ValueError, match="u_applied is not numeric"):
+        validate_input(u, "u_applied")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("state", [np.zeros(3), np.zeros((2, NX)), np.zeros(0)])
+def test_a_short_or_two_dimensional_state_is_refused_for_its_shape(
+    solver: BaselineSolver, state: np.ndarray
+) -> None:
+    """The jackknife check reads beta (index 4) only from a 6-vector: anything else is refused
+    by the state check, never an IndexError."""
+    with pytest.raises(ValueError, match="shape"):
+        Guidance(CFG, FIELD, solver).step(state, 0)
+
+
+@pytest.mark.parametrize(
+    "reference",
+    [np.zeros((0, NX)), np.zeros(NX), np.zeros((3, NX, 2)), np.zeros((10, NX + 1))],
+    ids=["empty", "one-dimensional", "three-dimensional", "seven-columns"],
+)
+def test_a_reference_of_another_shape_is_refused(
+    time_solver: BaselineSolver, reference: np.ndarray
+) -> None:
+    with pytest.raises(ValueError, match=r"reference must have shape \(K>0, 6\)"):
+        Guidance(TIME_CFG, reference, time_solver)
+
+
+def test_a_one_sample_reference_is_a_reference(time_solver: BaselineSolver) -> None:
+    g = Guidance(TIME_CFG, np.zeros((1, NX)), time_solver)
+    assert g.step(_plant(), 0).mode == MODE_NMPC
+
+
+@pytest.mark.parametrize("config", [CFG, TIME_CFG], ids=["path", "time"])
+def test_a_negative_step_index_is_refused_in_both_formulations(
+    solver: BaselineSolver, time_solver: BaselineSolver, config: NmpcConfig
+) -> None:
+    g = Guidance(config, FIELD, solver if config is CFG else time_solver)
+    with pytest.raises(ValueError, match="step index must be an integer >= 0, got -1"):
+        g.step(_plant(), -1)
+
+
+# -- the controlled point's heading and the curve fit: model names, indices -----------------------
+
+PARSED_TRAILER = "".join(["trai", "ler"])  # equal to "trailer", not the interned literal
+
+
+def test_a_trailer_model_named_by_a_parsed_string_controls_the_trailer(
+    solver: BaselineSolver,
+) -> None:
+    parsed = CFG.updated(model=PARSED_TRAILER)
+    on = Guidance(parsed, FIELD, solver)  # the trailer on the row's heading, the tractor 0.4 off
+    on.step(_plant(theta=0.4, beta=0.4), 0)
+    assert on.approach_m == 0.0
+    straight = Guidance(parsed, FIELD, solver)  # in the turn with a straight hitch: no join
+    straight.step(_on_the_first_turn(0.6, 0.0), 0)
+    assert straight.approach_m > 0.0
+
+
+@pytest.fixture(scope="module")
+def tractor_solver() -> BaselineSolver:
+    return BaselineSolver(CFG.updated(model="tractor"))
+
+
+@pytest.mark.parametrize(
+    ("z", "approach"),
+    [
+        ([0.0, 0.0, 0.0, 0.0, 0.3, 0.0], False),  # a bent hitch: the front wheels on the row
+        ([0.0, 0.0, 0.0, 0.0, 0.0, 0.3], True),  # phi turns the front wheels 17 deg off
+    ],
+)
+def test_the_front_axle_heading_ignores_beta(
+    tractor_solver: BaselineSolver, z: list[float], approach: bool
+) -> None:
+    cfg = CFG.updated(model="tractor")
+    g = Guidance(cfg, FIELD, tractor_solver)
+    g.step(controller_to_plant(cfg.vehicle, "tractor", np.array(z)), 0)
+    assert (g.approach_m > 0.0) is approach
+
+
+def test_the_tractor_model_joins_inside_a_curve_whatever_its_hitch_angle(
+    tractor_solver: BaselineSolver,
+) -> None:
+    """The curve's steady hitch angle is a trailer matter: the front axle on the first turn,
+    heading along it, with a straight hitch joins where it stands."""
+    cfg = CFG.updated(model="tractor")
+    polar = -math.pi / 2 + 0.6
+    z = np.array([40.0 + 5.0 * math.cos(polar), 5.0 + 5.0 * math.sin(polar), 0.6, 0.0, 0.0, 0.0])
+    g = Guidance(cfg, FIELD, tractor_solver)
+    g.step(controller_to_plant(cfg.vehicle, "tractor", z), 0)
+    assert g.approach_m == 0.0 and g.progress == pytest.approx(43.0, abs=0.1)
+
+
+def _curving_start(kappa: float) -> np.ndarray:
+    """10 m along +x whose first chord (dyadic: 0.125 m) has curvature `kappa` to the last bit."""
+    ds = 0.125
+    states = np.zeros((80, NX))
+    states[:, 0] = ds * np.arange(80)
+    states[1:, 2] = kappa * ds
+    return states
+
+
+def test_the_curve_fit_is_inclusive_at_10_deg(solver: BaselineSolver) -> None:
+    """A hitch exactly 10 deg from the curve's steady angle fits; the next float beyond does not
+    (a curvature whose steady angle plus 10 deg is a float: the test is exact)."""
+    bound = math.radians(10.0)
+    for kappa in np.linspace(0.05, 0.2, 301):
+        needed = steady_hitch_angle(CFG.vehicle.d1, CFG.vehicle.d2, float(kappa))
+        if (needed + bound) - needed == bound:
+            break
+    else:
+        pytest.fail("no curvature with an exact bound")
+    g = Guidance(CFG, _curving_start(float(kappa)), solver)
+    assert g._field_path.kappa[0] == kappa
+    beta = needed + bound
+    assert g._fits_the_curve(_plant(beta=beta), 0.0)
+    assert not g._fits_the_curve(_plant(beta=math.nextafter(beta, 2.0)), 0.0)
+
+
+def test_a_curve_of_exactly_0_01_per_m_needs_its_hitch_angle(solver: BaselineSolver) -> None:
+    """CURVE_KAPPA is where a curve starts: joining at a curvature of exactly 0.01 1/m with a
+    15 deg hitch (the curve needs ~1 deg) takes a lead-in; just under it, a straight, it joins."""
+    beta = math.radians(15.0)
+    for kappa, joins in ((0.01, False), (0.0099, True)):
+        g = Guidance(CFG, _curving_start(kappa), solver)
+        assert g._field_path.kappa[0] == kappa
+        g.step(_plant(theta=beta, beta=beta), 0)  # the trailer on the path start's heading
+        assert (g.approach_m == 0.0) is joins
+
+
+# -- the lead-in ----------------------------------------------------------------------------------
+
+AWAY = sample_path([Line(np.array([30.0, 0.0]), np.array([60.0, 0.0]), 1.0)], CFG.Ts).states()
+
+
+@pytest.mark.parametrize(("x", "refused"), [(-30.0, False), (-31.0, True)])
+def test_the_approach_range_is_measured_from_the_path_start_and_includes_60_m(
+    solver: BaselineSolver, x: float, refused: bool
+) -> None:
+    cmd = Guidance(CFG, AWAY, solver).step(_plant(x=x), 0)  # 60 m and 61 m from (30, 0)
+    assert (cmd.mode == MODE_STOP) is refused, cmd.status
+    assert ("61.0 m from the path start" in cmd.status) is refused
+
+
+def _arc_start(speed: float = 1.0) -> np.ndarray:
+    """A path that curves from its very start: R = 5 m to the left from (0, 0) heading +x."""
+    arc = Arc(np.array([0.0, 5.0]), 5.0, -math.pi / 2, math.pi / 2, speed)
+    return sample_path([arc], CFG.Ts).states()
+
+
+def test_a_refusal_names_the_heading_error_at_the_path_start(solver: BaselineSolver) -> None:
+    cmd = Guidance(CFG, _arc_start(), solver).step(_plant(x=-70.0, theta=0.5), 0)
+    assert "heading 29 deg off" in cmd.status, cmd.status  # 0.5 rad off yaw 0 (1 m in: 17 deg)
+
+
+def test_a_lead_in_into_a_curving_path_ends_along_its_first_heading(
+    solver: BaselineSolver,
+) -> None:
+    g = Guidance(CFG, _arc_start(), solver)
+    g.step(_plant(x=-12.0, y=-6.0), 0)
+    final = (g.path.s > g.approach_m - APPROACH_ALIGN_M + 0.2) & (g.path.s < g.approach_m - 0.2)
+    wrapped = np.remainder(g.path.yaw[final] + math.pi, 2 * math.pi) - math.pi
+    np.testing.assert_allclose(wrapped, 0.0, atol=1e-9)  # yaw[0], not yaw[1] (1.1 deg on)
+    # the lead-in's arcs have the 5 m radius (chords: a hair more curvature)
+    lead = g.path.s < g.approach_m
+    assert np.max(np.abs(g.path.kappa[lead])) == pytest.approx(1 / 5.0, rel=0.01)
+
+
+def test_a_lead_in_drives_at_the_path_start_s_own_speed(solver: BaselineSolver) -> None:
+    """0.5 m/s over the first chord, 0.8 m/s after: the lead-in takes the first (min with 1)."""
+    xs = np.concatenate([[0.0], 0.05 + 0.08 * np.arange(200)])
+    states = np.zeros((len(xs), NX))
+    states[:, 0] = xs
+    g = Guidance(CFG, states, solver)
+    assert g._field_path.speed[0] == pytest.approx(0.5) and g._field_path.speed[-1] > 0.5
+    g.step(_plant(x=-10.0, y=-5.0), 0)
+    lead = g.path.s < g.approach_m - 0.1
+    np.testing.assert_allclose(g.path.speed[lead], 0.5, rtol=0.01)
+
+
+def test_the_not_joining_log_names_the_curve_s_radius(
+    solver: BaselineSolver, caplog: pytest.LogCaptureFixture
+) -> None:
+    with caplog.at_level(logging.INFO, logger="controller.guidance"):
+        Guidance(CFG, FIELD, solver).step(_on_the_first_turn(0.6, 0.0), 0)
+    assert "(radius 5.0 m)" in caplog.text, caplog.text
+
+
+# -- stalls ---------------------------------------------------------------------------------------
+
+DYADIC = np.zeros((161, NX))  # 20 m along +x in chords of 0.125 m: progress is exact
+DYADIC[:, 0] = 0.125 * np.arange(161)
+
+
+def _stall_modes(
+    speed: float, positions: list[float], solver: BaselineSolver, config: NmpcConfig = CFG, **kw
+) -> tuple[list[str], Guidance]:
+    g = Guidance(config, DYADIC, StandingPlans(solver, speed))
+    modes = [g.step(_plant(x=x), k, **kw).mode for k, x in enumerate(positions)]
+    return modes, g
+
+
+@pytest.mark.parametrize(
+    ("applied", "stalls"), [(0.0, False), (0.04, False), (0.05, True), (0.3, True)]
+)
+def test_driven_but_not_moving_is_a_stall_from_stall_v_on(
+    solver: BaselineSolver, applied: float, stalls: bool
+) -> None:
+    """The plan drives (0.5 m/s), the vehicle stands at s = 2 m: a stall once the applied v_f is
+    at least 5 cm/s (an operator hold below that is no stall), after 10 s (101 samples)."""
+    u = np.array([applied, 0.0, 0.0])
+    modes, g = _stall_modes(0.5, [2.0] * (STALL_STEPS + 1), solver, u_applied=u)
+    assert modes[:-1] == [MODE_NMPC] * STALL_STEPS
+    assert (modes[-1] == MODE_STOP) is stalls
+    if stalls:
+        assert "stalled at s = 2.0 m" in g.stop_reason
+        assert f"(driven at {applied:.2f} m/s but not moving" in g.stop_reason
+
+
+@pytest.mark.parametrize(
+    "positions",
+    [
+        [2.0] + [2.25] * (STALL_STEPS - 1) + [2.5],  # 0.5 m between the window's ends: moving
+        [2.0] + [2.3] * (STALL_STEPS - 1) + [2.6],  # 0.6 m overall, 0.3 m in the last 9.9 s
+    ],
+)
+def test_the_stall_window_spans_first_to_last_sample_and_0_5_m_is_moving(
+    solver: BaselineSolver, positions: list[float]
+) -> None:
+    modes, _ = _stall_modes(0.0, positions, solver)
+    assert modes == [MODE_NMPC] * (STALL_STEPS + 1)
+
+
+def test_the_stall_window_is_10_s_at_any_sample_time(solver: BaselineSolver) -> None:
+    """Ts = 0.4 s: 25 intervals (an odd count) make 26 samples of standing before the stop."""
+    slow = CFG.updated(Ts=0.4)
+    modes, _ = _stall_modes(0.0, [2.0] * 26, solver, slow)
+    assert modes == [MODE_NMPC] * 25 + [MODE_STOP]
+
+
+@pytest.mark.parametrize(("x", "stalls"), [(19.5, False), (19.375, True)])
+def test_arriving_starts_exactly_half_a_metre_before_the_path_end(
+    solver: BaselineSolver, x: float, stalls: bool
+) -> None:
+    modes, _ = _stall_modes(0.0, [x] * (STALL_STEPS + 1), solver)
+    assert (modes[-1] == MODE_STOP) is stalls
+
+
+# -- the path formulation's solves and the records ------------------------------------------------
+
+
+class Rewritten:
+    """The real solver; answer i is passed through `rewrite[i]` (when given): a solver that
+    reports a failure with a full plan, plans an uneven progress, or raises. Records the calls."""
+
+    def __init__(
+        self, inner: BaselineSolver, rewrite: dict[int, Callable[[SolveResult], SolveResult]]
+    ):
+        self.inner, self.rewrite = inner, rewrite
+        self.calls: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    def solve(self, x0: np.ndarray, x_ref: np.ndarray, u_prev: np.ndarray) -> SolveResult:
+        self.calls.append((x0.copy(), x_ref.copy(), u_prev.copy()))
+        result = self.inner.solve(x0, x_ref, u_prev)
+        change = self.rewrite.get(len(self.calls) - 1)
+        return result if change is None else change(result)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+
+def _reported_failure(r: SolveResult) -> SolveResult:
+    return replace(r, ok=False, status="Infeasible", iterations=7)
+
+
+def _raises(r: SolveResult) -> SolveResult:
+    raise RuntimeError("casadi died")
+
+
+def test_a_reported_failure_with_a_whole_plan_is_a_fallback_on_the_path(
+    solver: BaselineSolver,
+) -> None:
+    rec = Rewritten(solver, {1: _reported_failure})
+    g = Guidance(CFG, FIELD, rec)
+    first = g.step(_plant(), 0)
+    cmd = g.step(_plant(x=0.05), 1)
+    assert cmd.mode == MODE_FALLBACK and not cmd.solve_ok and cmd.status == "Infeasible"
+    assert cmd.iterations == 7 and cmd.consecutive_failures == 1
+    np.testing.assert_allclose(cmd.x_plan[:-1], first.x_plan[1:])  # the first plan, shifted
+
+
+def test_the_progress_grid_extends_by_the_plan_s_last_step(solver: BaselineSolver) -> None:
+    uneven = np.append(0.1 * np.arange(CFG.N), 2.0)  # 0, 0.1, ..., 0.9, then 2.0
+
+    def progress(r: SolveResult) -> SolveResult:
+        x_plan = r.x_plan.copy()
+        x_plan[:, NX] = uneven
+        return replace(r, x_plan=x_plan)
+
+    rec = Rewritten(solver, {0: progress})
+    g = Guidance(CFG, FIELD, rec)
+    g.step(_plant(), 0)
+    g.step(_plant(x=0.05), 1)
+    window = rec.calls[1][1]
+    np.testing.assert_allclose(window[-2:, 4], [2.0, 3.1], atol=1e-12)  # 2.0 + (2.0 - 0.9)
+
+
+def test_an_odd_horizon_plans_on_n_plus_1_progress_nodes() -> None:
+    odd = CFG.updated(N=9)
+    rec = Rewritten(BaselineSolver(odd), {})
+    cmd = Guidance(odd, FIELD, rec).step(_plant(), 0)
+    assert cmd.mode == MODE_NMPC and rec.calls[0][1].shape == (10, 6)
+
+
+def test_the_progress_rate_is_capped_by_the_first_node_s_cap(solver: BaselineSolver) -> None:
+    """Near the path end the cap falls along the window: the first node's counts."""
+    rec = Rewritten(solver, {})
+    g = Guidance(CFG, DYADIC, rec)
+    g.step(_plant(x=18.5), 0)
+    g._vs_last = 5.0  # far above any cap here
+    g.step(_plant(x=18.5), 1)
+    _, window, u_prev = rec.calls[1]
+    assert window[0, 5] > window[-1, 5] + 0.1
+    assert u_prev[NU] == pytest.approx(window[0, 5] + CFG.progress_dv_max, abs=1e-12)
+
+
+def test_stop_and_failure_records_carry_no_solve_time_iterations_or_success(
+    solver: BaselineSolver,
+) -> None:
+    g = Guidance(CFG, FIELD, Rewritten(solver, {1: _raises}))
+    g.step(_plant(), 0)
+    fallback = g.step(_plant(x=0.05), 1)
+    assert fallback.mode == MODE_FALLBACK and fallback.status == "solver error: casadi died"
+    assert (fallback.solve_ms, fallback.iterations, fallback.solve_ok) == (0.0, 0, False)
+    g._latch_stop("test")
+    latched = g.step(_plant(x=0.05), 2)
+    assert latched.mode == MODE_STOP and latched.status == "stopping (latched): test"
+    assert (latched.solve_ms, latched.iterations, latched.solve_ok) == (0.0, 0, False)
+    first = Guidance(CFG, FIELD, Rewritten(solver, {0: _raises})).step(_plant(), 0)
+    assert first.mode == MODE_STOP and first.status.startswith("stop after 1 failure(s)")
+    assert (first.solve_ms, first.iterations, first.solve_ok) == (0.0, 0, False)
+
+
+# -- the yaw's branch: the one nearest the window's first node ------------------------------------
+
+TURNING = np.zeros((60, NX))  # a reference whose yaw turns 0.1 rad a step, from 4 rad
+TURNING[:, 0], TURNING[:, 2] = 0.1 * np.arange(60), 4.0 + 0.1 * np.arange(60)
+
+
+@pytest.mark.parametrize(
+    "offset",
+    [0.1, 0.1 + 2 * math.pi, 0.1 - 4 * math.pi, math.pi + 0.3, -math.pi + 0.3, 6 * math.pi + 0.1],
+)
+def test_the_time_formulation_takes_the_yaw_nearest_the_first_node(
+    time_solver: BaselineSolver, offset: float
+) -> None:
+    rec = Rewritten(time_solver, {})
+    Guidance(TIME_CFG, TURNING, rec).step(_plant(theta=4.0 + offset), 0)
+    x0, window, _ = rec.calls[0]
+    _assert_nearest_branch(x0[2], 4.0 + offset, window)
+
+
+def _assert_nearest_branch(yaw: float, measured: float, window: np.ndarray) -> None:
+    turns = (yaw - measured) / (2 * math.pi)
+    assert turns == pytest.approx(round(turns), abs=1e-12)  # the same angle
+    assert -math.pi < yaw - window[0, 2] <= math.pi, (yaw, window[0, 2], window[-1, 2])
+
+
+@pytest.mark.parametrize("offset", [0.1 + 2 * math.pi, 0.1 + 6 * math.pi, -0.1 - 4 * math.pi])
+def test_the_path_formulation_takes_the_yaw_nearest_the_first_node(
+    solver: BaselineSolver, offset: float
+) -> None:
+    """Joining the second row (yaw pi) heading along it, the yaw measured some turns off."""
+    rec = Rewritten(solver, {})
+    Guidance(CFG, FIELD, rec).step(_plant(x=20.0, y=10.0, theta=math.pi + offset), 0)
+    x0, window, _ = rec.calls[0]
+    assert window[0, 2] == pytest.approx(math.pi)
+    _assert_nearest_branch(x0[2], math.pi + offset, window)
+
+
+def test_in_a_curve_the_yaw_branch_follows_the_first_node_not_the_last(
+    solver: BaselineSolver,
+) -> None:
+    """On the first turn the window's yaw rises along the horizon; a measured yaw just over pi
+    beyond the first node is taken a turn back (nearest the first node, not the last)."""
+    needed = steady_hitch_angle(CFG.vehicle.d1, CFG.vehicle.d2, 1.0 / 5.0)
+    rec = Rewritten(solver, {})
+    g = Guidance(CFG, FIELD, rec)
+    start = _on_the_first_turn(0.6, needed)
+    g.step(start, 0)
+    first = float(g.path.parameters(np.array([g.progress]))[0, 2])
+    turned = start.copy()
+    turned[2] = first + math.pi + 0.02  # theta_r (the hitch stays at the curve's angle)
+    g.step(turned, 1)
+    x0, window, _ = rec.calls[1]
+    assert window[0, 2] == pytest.approx(first, abs=1e-9) and window[-1, 2] > first + 0.05
+    _assert_nearest_branch(x0[2], turned[2], window)
