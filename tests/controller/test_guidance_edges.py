@@ -31,6 +31,7 @@ from controller.guidance import (
     MODE_FALLBACK,
     MODE_NMPC,
     MODE_STOP,
+    Command,
     Guidance,
     steady_hitch_angle,
     validate_input,
@@ -494,7 +495,7 @@ def test_in_a_curve_the_yaw_branch_follows_the_first_node_not_the_last(
     solver: BaselineSolver,
 ) -> None:
     """On the first turn the window's yaw rises along the horizon; a measured yaw just over pi
-    beyond the first node is taken a turn back (nearest the first node, not the last)."""
+    beyond the first node is taken a turn back (nearest the first node, not the second or last)."""
     needed = steady_hitch_angle(CFG.vehicle.d1, CFG.vehicle.d2, 1.0 / 5.0)
     rec = Rewritten(solver, {})
     g = Guidance(CFG, FIELD, rec)
@@ -502,8 +503,132 @@ def test_in_a_curve_the_yaw_branch_follows_the_first_node_not_the_last(
     g.step(start, 0)
     first = float(g.path.parameters(np.array([g.progress]))[0, 2])
     turned = start.copy()
-    turned[2] = first + math.pi + 0.02  # theta_r (the hitch stays at the curve's angle)
+    turned[2] = first + math.pi + 0.001  # theta_r (the hitch stays at the curve's angle)
     g.step(turned, 1)
     x0, window, _ = rec.calls[1]
-    assert window[0, 2] == pytest.approx(first, abs=1e-9) and window[-1, 2] > first + 0.05
+    assert window[0, 2] == pytest.approx(first, abs=1e-9)
+    assert window[1, 2] > first + 0.002 and window[-1, 2] > first + 0.05  # rising all along
     _assert_nearest_branch(x0[2], turned[2], window)
+
+
+# -- the lagged model's servo states ---------------------------------------------------------------
+
+LAGGED = TIME_CFG.updated(lags=(0.2, 0.3, 0.4))
+
+
+@pytest.fixture(scope="module")
+def lagged_solver() -> BaselineSolver:
+    return BaselineSolver(LAGGED)
+
+
+def test_without_servo_states_the_servos_are_taken_as_settled(
+    lagged_solver: BaselineSolver,
+) -> None:
+    """The angles as measured, the speed servo at the applied v_f (not omega1 or omega2)."""
+    rec = Rewritten(lagged_solver, {})
+    g = Guidance(LAGGED, FIELD, rec)
+    g.step(_plant(gamma=0.1, phi=-0.05), 0, u_applied=np.array([0.8, 0.2, -0.3]))
+    np.testing.assert_array_equal(rec.calls[0][0][NX:], [0.1, -0.05, 0.8])
+
+
+@pytest.mark.parametrize(
+    "servos", [[0.0, 0.0], [0.0] * 4, [[0.0, 0.0, 0.0]], [0.0, math.nan, 0.0], [math.inf] * 3]
+)
+def test_servo_states_of_another_shape_or_not_finite_are_refused(
+    lagged_solver: BaselineSolver, servos: list
+) -> None:
+    with pytest.raises(ValueError, match=r"servos must be 3 finite numbers"):
+        Guidance(LAGGED, FIELD, lagged_solver).step(_plant(), 0, servos=np.array(servos))
+
+
+def test_given_servo_states_are_what_the_solver_starts_from(lagged_solver: BaselineSolver) -> None:
+    rec = Rewritten(lagged_solver, {})
+    cmd = Guidance(LAGGED, FIELD, rec).step(_plant(), 0, servos=np.array([0.1, -0.05, 0.7]))
+    np.testing.assert_array_equal(rec.calls[0][0][NX:], [0.1, -0.05, 0.7])
+    assert cmd.x_plan.shape == (LAGGED.N + 1, NX)  # the plan without the servo states
+
+
+def test_a_failed_lagged_solve_with_a_malformed_plan_is_a_fallback(
+    lagged_solver: BaselineSolver,
+) -> None:
+    def flat(r: SolveResult) -> SolveResult:
+        return replace(r, ok=False, x_plan=np.full(3, np.nan), status="Infeasible")
+
+    g = Guidance(LAGGED, FIELD, Rewritten(lagged_solver, {1: flat}))
+    g.step(_plant(), 0)
+    assert g.step(_plant(), 1).mode == MODE_FALLBACK
+
+
+# -- more of the policy: drift on the path, long stall windows, many failures, names --------------
+
+
+@pytest.mark.parametrize("drift", [[0.3, 0.4], [0.0, 0.2], [-0.1, 0.0]])
+def test_any_non_zero_drift_is_warned_about_on_the_path(
+    solver: BaselineSolver, caplog: pytest.LogCaptureFixture, drift: list[float]
+) -> None:
+    with caplog.at_level(logging.WARNING, logger="controller.guidance"):
+        Guidance(CFG, FIELD, solver).step(_plant(), 0, drift=np.array(drift))
+    assert "drift compensation applies to the time formulation only" in caplog.text
+
+
+def test_a_stall_window_of_more_than_256_samples_still_ends_in_a_stop(
+    solver: BaselineSolver,
+) -> None:
+    """Ts = 25 ms: 401 samples in 10 s (counts beyond CPython's cached small integers)."""
+    fine = CFG.updated(Ts=0.025)
+    modes, _ = _stall_modes(0.0, [2.0] * 401, solver, fine)
+    assert modes == [MODE_NMPC] * 400 + [MODE_STOP]
+
+
+def test_a_stall_after_a_lead_in_names_the_field_s_progress(solver: BaselineSolver) -> None:
+    """Standing at the lead-in's start: s is negative, measured from the field path's start."""
+    g = Guidance(CFG, DYADIC, StandingPlans(solver, 0.0))
+    modes = [g.step(_plant(x=-5.0, y=-3.0), k).mode for k in range(STALL_STEPS + 1)]
+    assert g.approach_m > 5.0 and modes[-1] == MODE_STOP
+    assert f"stalled at s = {-g.approach_m:.1f} m" in g.stop_reason, g.stop_reason
+
+
+class FailsAfterItsFirstPlan:
+    """The real solver's first plan (its first N nodes, the last held to the horizon), then
+    every solve raises: a long horizon's failure count without solving a long horizon."""
+
+    def __init__(self, inner: BaselineSolver, N: int) -> None:
+        self.inner, self.N, self.solved = inner, N, False
+
+    def solve(self, x0: np.ndarray, x_ref: np.ndarray, u_prev: np.ndarray) -> SolveResult:
+        if self.solved:
+            raise RuntimeError("solver died")
+        self.solved = True
+        short = self.inner.config.N
+        r = self.inner.solve(x0, x_ref[: short + 1], u_prev)
+        hold = self.N - short
+        x_plan = np.vstack([r.x_plan, np.repeat(r.x_plan[-1:], hold, axis=0)])
+        u_plan = np.vstack([r.u_plan, np.repeat(r.u_plan[-1:], hold, axis=0)])
+        return replace(r, x_plan=x_plan, u_plan=u_plan)
+
+    def reset(self) -> None:
+        self.solved = False
+
+
+def test_the_stop_comes_at_max_failures_beyond_256_too(time_solver: BaselineSolver) -> None:
+    long = TIME_CFG.updated(N=302, max_failures=300)
+    g = Guidance(long, FIELD, FailsAfterItsFirstPlan(time_solver, long.N))
+    modes = [g.step(_plant(), k).mode for k in range(302)]
+    assert modes == [MODE_NMPC] + [MODE_FALLBACK] * 299 + [MODE_STOP] * 2
+    assert g.stop_reason.startswith("300 failed solve(s)")
+
+
+def test_a_command_s_fallback_flag_reads_its_mode_by_value() -> None:
+    cmd = Command(
+        0,
+        np.zeros(NU),
+        "".join(["fall", "back"]),
+        False,
+        "",
+        0.0,
+        0,
+        1,
+        np.zeros((1, NX)),
+        np.zeros((0, NU)),
+    )
+    assert cmd.fallback
