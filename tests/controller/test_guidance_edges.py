@@ -117,7 +117,7 @@ def test_a_non_numeric_input_is_named_so(u: object) -> None:
         validate_input(u, "u_applied")  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("state", [np.zeros(3), np.zeros((2, NX)), np.zeros(0)])
+@pytest.mark.parametrize("state", [np.zeros(3), np.zeros((2, NX)), np.zeros((NX, 2)), np.zeros(0)])
 def test_a_short_or_two_dimensional_state_is_refused_for_its_shape(
     solver: BaselineSolver, state: np.ndarray
 ) -> None:
@@ -462,7 +462,15 @@ TURNING[:, 0], TURNING[:, 2] = 0.1 * np.arange(60), 4.0 + 0.1 * np.arange(60)
 
 @pytest.mark.parametrize(
     "offset",
-    [0.1, 0.1 + 2 * math.pi, 0.1 - 4 * math.pi, math.pi + 0.3, -math.pi + 0.3, 6 * math.pi + 0.1],
+    [
+        0.1,
+        0.1 + 2 * math.pi,
+        0.1 - 4 * math.pi,
+        math.pi + 0.3,
+        -math.pi + 0.3,
+        -math.pi + 0.05,  # the first node's branch; the second node's (0.1 rad on) differs
+        6 * math.pi + 0.1,
+    ],
 )
 def test_the_time_formulation_takes_the_yaw_nearest_the_first_node(
     time_solver: BaselineSolver, offset: float
@@ -632,3 +640,32 @@ def test_a_command_s_fallback_flag_reads_its_mode_by_value() -> None:
         np.zeros((0, NU)),
     )
     assert cmd.fallback
+
+
+@pytest.mark.parametrize("state", [np.zeros(NX + 1), np.zeros((1, NX))])
+def test_a_state_longer_than_six_is_refused_for_its_shape(state: np.ndarray) -> None:
+    with pytest.raises(ValueError, match=r"plant state must have shape \(6,\)"):
+        validate_plant_state(state)
+
+
+def test_a_path_formulation_named_by_a_parsed_string_tracks_progress(
+    solver: BaselineSolver,
+) -> None:
+    parsed = CFG.updated(reference="".join(["pa", "th"]))
+    g = Guidance(parsed, FIELD, solver)
+    assert g.path is not None
+    assert g.step(_plant(x=0.5), 0).progress == pytest.approx(0.5, abs=1e-9)
+
+
+def test_progress_may_follow_as_far_as_the_point_moved_in_both_coordinates(
+    solver: BaselineSolver,
+) -> None:
+    """A row along +y at x = 2: from (2, 0) to (2, 2) the point moved 2 m (not |2 - x|), so the
+    progress may follow all 2 m (the cap is 1.5 x moved + 0.1 m)."""
+    north = np.zeros((100, NX))
+    north[:, 0], north[:, 1], north[:, 2] = 2.0, 0.1 * np.arange(100), math.pi / 2
+    g = Guidance(CFG, north, solver)
+    g.step(_plant(x=2.0, theta=math.pi / 2), 0)
+    assert g.progress == pytest.approx(0.0, abs=1e-9)
+    g.step(_plant(x=2.0, y=2.0, theta=math.pi / 2), 1)
+    assert g.progress == pytest.approx(2.0, abs=1e-9)
