@@ -34,7 +34,8 @@ from controller.model import STATE_NAMES
 from controller.reference import ReferencePath
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
-from gateway.ecu_rules import EcuRulesConfig
+from gateway.core import CoreConfig
+from gateway.ecu_rules import EcuRulesConfig, counter_tolerance
 from scenario import ScenarioError
 from sil.closed_loop import ClosedLoopLog, default_steps, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
@@ -337,6 +338,16 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
 # The SIL models the ECU's operator: a fault is acknowledged 0.5 s after the ECU went off, so it
 # stays visible in ecu/status that long and motion resumes only after it (ramped up).
 SIL_ECU = EcuRulesConfig(auto_acknowledge_s=0.5)
+
+
+def sil_ecu(mode: str, Ts: float) -> EcuRulesConfig:
+    """The SIL's ECU for a run: its alive-counter check tolerates the losses its timeout does
+    (gateway.ecu_rules.counter_tolerance), for the cycle the gateway sends at in this mode:
+    one frame per step in lockstep (2: one lost frame), the 50 ms cycle in real time (4)."""
+    cycle = CoreConfig().cmd_cycle_s if mode == "realtime" else Ts
+    return replace(SIL_ECU, max_delta_counter=counter_tolerance(SIL_ECU.timeout_s, cycle))
+
+
 BYTES_PER_STEP = 30_000  # MCAP + candump + BLF + trajectory, measured ~12 kB; twice for margin
 SPARE_BYTES = 5 << 20
 
@@ -412,7 +423,7 @@ def _plant(
         initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
         noise_std=config.noise_std,
         latency_steps=config.latency_steps,
-        ecu=SIL_ECU,
+        ecu=sil_ecu(config.mode, nmpc.Ts),
         sensors=realism.sensors,
         actuators=realism.actuators,
     )
