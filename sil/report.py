@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from sil.engagement import engagement_line
 from sil.figures import write_figures
 
 # The paper's published bands for the trailer-aware controller (metres).
@@ -46,6 +47,8 @@ def write_report(out: Path, metrics: dict[str, Any], config: Any) -> Path:
         "",
         f"CAN: {link['frames_sent']} frames sent by the gateway, {link['frames_received']} received by the "
         f"ECU, {link['frames_rejected']} rejected, {link['deadline_misses']} deadline misses.",
+        "",
+        engagement_line(metrics.get("engagement")),
         "",
         *_identification_lines(metrics.get("identification")),
         "Figures: " + ", ".join(f"[{p.name}]({p.name})" for p in figures),

@@ -40,6 +40,7 @@ from scenario import ScenarioError
 from sil.closed_loop import ClosedLoopLog, default_steps, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.credentials import RunCredentials
+from sil.engagement import engagement_metrics
 from sil.estimation_metrics import EstimateLog, estimation_metrics
 from sil.faults.bus import FaultyBus
 from sil.fmu_check import FmuCheckError, check_plant_fmu
@@ -657,6 +658,7 @@ def _metrics(
         "frames_on_bus": int(frames_on_bus),
         "gateway": {k: int(v) for k, v in gateway_counts.items()},
     }
+    metrics["engagement"] = engagement_metrics(loop.records)
     last = loop.records[-1].applied
     metrics["exit"] = {
         "reason": loop.exit_reason,

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from sil.engagement import disengagements
 from sil.plant_node import StepRecord
 from sil.runner import RunConfig, RunContext, RunHooks, RunResult, run_sil
 
@@ -65,11 +66,7 @@ def run(out: Path, hooks: RunHooks, **config: Any) -> RunResult:
 
 def disengages(records: list[StepRecord]) -> list[tuple[float, str]]:
     """(time, exit code) of every engaged -> not engaged transition."""
-    out = []
-    for before, after in itertools.pairwise(records):
-        if before.applied.engaged and not after.applied.engaged:
-            out.append((after.t, after.applied.exit_code))
-    return out
+    return [(d.t, d.exit_code) for d in disengagements(records)]
 
 
 def max_decel_per_step(records: list[StepRecord], since: float) -> float:

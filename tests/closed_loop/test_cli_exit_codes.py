@@ -47,6 +47,8 @@ def test_run_exits_0_with_a_report_that_matches_its_metrics(run_dir: Path) -> No
     ey = metrics["tracking"]["world"]["ey_straight_max"]
     assert f"| ey_straight_max | {100 * ey:.2f} cm |" in report
     assert f"non-tracking commands: {metrics['timing']['failures']};" in report
+    first = metrics["engagement"]["first_engaged_s"]
+    assert f"ECU: engaged from {first:.2f} s, never left engaged." in report
     for name in ("trajectory.png", "errors.png", "angles.png", "inputs.png"):
         assert f"[{name}]({name})" in report
         _png_with_content(run_dir / name)

@@ -54,6 +54,9 @@ def test_every_command_crossed_the_can_link(first_turn: tuple[dict, Path]) -> No
     # One ArticulatedCmd per step reaches the ECU (plus the engage handshake's).
     assert FIRST_TURN_STEPS <= link["frames_received"] <= FIRST_TURN_STEPS + 5
     assert link["frames_sent"] >= 4 * FIRST_TURN_STEPS  # Cmd, GSC, MSSC, heartbeat each step
+    engagement = metrics["engagement"]  # lockstep: engaged before step 0 applies, never left
+    assert engagement["first_engaged_s"] == 0.0
+    assert engagement["engaged_fraction"] == 1.0 and engagement["disengagements"] == []
 
 
 def test_outputs_of_a_run(first_turn: tuple[dict, Path]) -> None:
