@@ -31,7 +31,7 @@ import can
 from contract import Command, EcuStatus
 from gateway.codec import CanCodec
 from gateway.curvature import Geometry, front_axle_curvature
-from gateway.e2e import CounterCheck
+from gateway.e2e import CounterCheck, counter_tolerance
 from gateway.engage import EngageSequencer
 from gateway.frames import (
     NO_SESSION,
@@ -142,7 +142,10 @@ class GatewayCore:
         self.last_error = ""
         self._ecu_timeout = self.config.ecu_timeout_s or self.codec.timeout_s(self.codec.state)
         self._heard_at: float | None = None  # last valid ArticulatedState or EcuSession
-        self._ecu_counters = {"state": CounterCheck(), "session": CounterCheck()}
+        # Both come every state cycle: a counter step is fine while its gap fits the timeout.
+        cycle = self.codec.cycle_s(self.codec.state)
+        steps = counter_tolerance(max(self._ecu_timeout, cycle), cycle)
+        self._ecu_counters = {"state": CounterCheck(steps), "session": CounterCheck(steps)}
         iso = self.config.iso_cycle_s
         self._schedule = Schedule({"gsc": iso, "mssc": iso, "heartbeat": iso})
         self._counter = 0

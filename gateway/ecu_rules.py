@@ -18,7 +18,7 @@ import math
 import secrets
 from dataclasses import dataclass
 
-from gateway.e2e import COUNTER_MODULO, CounterCheck
+from gateway.e2e import CounterCheck
 from gateway.frames import ArticulatedCmd, Rejected
 
 TIME_EPS = 1e-6  # sim times k*Ts are floats: 0.6 - 0.4 must count as 0.2
@@ -51,22 +51,6 @@ class EcuRulesConfig:
         valid = isinstance(token, int) and not isinstance(token, bool) and 0 < token < TOKEN_LIMIT
         if token is not None and not valid:
             raise ValueError(f"session_token must be in 1..2^32-1, got {token!r}")
-
-
-def counter_tolerance(timeout_s: float, cycle_s: float) -> int:
-    """The `max_delta_counter` that accepts exactly the frame losses the timeout accepts.
-
-    With a frame every `cycle_s`, n lost frames in a row leave a gap of (n + 1)·cycle_s, which
-    the timeout accepts while it is <= `timeout_s`: counter steps up to floor(timeout / cycle).
-    A stricter counter faults on gaps the timeout was set to allow: at the 50 ms real-time
-    cycle with max_delta 2, two lost frames in a row (a 150 ms gap), about once per 10^4 frames
-    at 1 % loss. Capped at 15: a step of 16 aliases to a repeated 4-bit counter."""
-    valid = math.isfinite(cycle_s) and math.isfinite(timeout_s) and 0 < cycle_s <= timeout_s
-    if not valid:
-        raise ValueError(
-            f"counter_tolerance needs 0 < cycle_s <= timeout_s, got {cycle_s!r}, {timeout_s!r}"
-        )
-    return min(math.floor(timeout_s / cycle_s + TIME_EPS), COUNTER_MODULO - 1)
 
 
 @dataclass(frozen=True)

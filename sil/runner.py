@@ -35,7 +35,8 @@ from controller.reference import ReferencePath
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
 from gateway.core import CoreConfig
-from gateway.ecu_rules import EcuRulesConfig, counter_tolerance
+from gateway.e2e import counter_tolerance
+from gateway.ecu_rules import EcuRulesConfig
 from scenario import ScenarioError
 from sil.closed_loop import ClosedLoopLog, default_steps, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
@@ -343,7 +344,7 @@ SIL_ECU = EcuRulesConfig(auto_acknowledge_s=0.5)
 
 def sil_ecu(mode: str, Ts: float) -> EcuRulesConfig:
     """The SIL's ECU for a run: its alive-counter check tolerates the losses its timeout does
-    (gateway.ecu_rules.counter_tolerance), for the cycle the gateway sends at in this mode:
+    (gateway.e2e.counter_tolerance), for the cycle the gateway sends at in this mode:
     one frame per step in lockstep (2: one lost frame), the 50 ms cycle in real time (4)."""
     cycle = CoreConfig().cmd_cycle_s if mode == "realtime" else Ts
     return replace(SIL_ECU, max_delta_counter=counter_tolerance(SIL_ECU.timeout_s, cycle))

@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import math
 
+import can
 import pytest
+from link_frames import CODEC, session_core
 
-from gateway.ecu_rules import EcuRules, EcuRulesConfig, counter_tolerance
-from gateway.frames import ArticulatedCmd
+from gateway.core import CoreConfig
+from gateway.e2e import counter_tolerance
+from gateway.ecu_rules import EcuRules, EcuRulesConfig
+from gateway.frames import ArticulatedCmd, ArticulatedState
 
 SESSION = 0x5EED
 
@@ -80,3 +84,24 @@ def test_within_the_tolerance_a_larger_counter_step_still_faults() -> None:
         )
     rules.on_frame(0.15, ArticulatedCmd("engaged", 1, 0, 0, counter=2 + 5, session=SESSION))
     assert rules.state == "fault" and rules.exit_code == "counter_jump"  # 5 steps in 50 ms
+
+
+def _state(counter: int) -> can.Message:
+    return CODEC.encode(ArticulatedState("engaged", "none", 0.0, 0.0, 1.0, counter=counter)).message
+
+
+@pytest.mark.parametrize(("timeout_s", "steps"), [(0.3, 3), (0.2, 2), (0.5, 5)])
+def test_the_gateway_accepts_a_state_frame_after_the_losses_its_ecu_timeout_accepts(
+    timeout_s: float, steps: int
+) -> None:
+    """ArticulatedState every 100 ms: with the DBC's 300 ms timeout a frame after two lost ones
+    (a 300 ms gap) is the ECU still heard, not a counter jump; one step more is rejected."""
+    for step in range(1, steps + 1):  # each step from a fresh reference: frame 0 again first
+        core = session_core(CoreConfig(ecu_timeout_s=timeout_s))
+        core.on_frame(0.0, _state(0))
+        assert core.on_frame(0.1 * step, _state(step)) is not None, step
+        assert core.counts.state_rejected == 0
+    core = session_core(CoreConfig(ecu_timeout_s=timeout_s))
+    core.on_frame(0.0, _state(0))
+    assert core.on_frame(0.1 * steps, _state(steps + 1)) is None  # a jump within the gap
+    assert core.counts.state_rejected == 1 and "counter jump" in core.last_error
