@@ -31,8 +31,7 @@ def counter_tolerance(timeout_s: float, cycle_s: float) -> int:
     A stricter counter faults on gaps the timeout was set to allow: at the 50 ms real-time
     cycle with max_delta 2, two lost frames in a row (a 150 ms gap), about once per 10^4 frames
     at 1 % loss. Capped at 15: a step of 16 aliases to a repeated 4-bit counter."""
-    valid = math.isfinite(cycle_s) and math.isfinite(timeout_s) and 0 < cycle_s <= timeout_s
-    if not valid:
+    if not (math.isfinite(timeout_s) and 0 < cycle_s <= timeout_s):  # NaN fails the comparison
         raise ValueError(
             f"counter_tolerance needs 0 < cycle_s <= timeout_s, got {cycle_s!r}, {timeout_s!r}"
         )
