@@ -291,7 +291,7 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
             keys,
             bus,
             ports,
-            wrap_gateway_bus=_gateway_bus_wrapper(hooks, realism),
+            wrap_gateway_bus=_gateway_bus_wrapper(hooks, realism, config.mode),
             credentials=credentials,
             reference=reference.states(),
             sensing=realism.sensing,
@@ -451,15 +451,16 @@ def _ecu_bus_with_loss(config: RunConfig, bus: BusConfig, realism: Realism) -> c
         return None
     p = realism.can_loss
     raw = open_bus(bus, [CanCodec().cmd.frame_id])
-    return FaultyBus(raw, drop_p=p, drop_rx_p=p, seed=7)
+    return FaultyBus(raw, drop_p=p, drop_rx_p=p, seed=7, per_frame=config.mode == "realtime")
 
 
-def _gateway_bus_wrapper(hooks: RunHooks, realism: Realism) -> BusWrapper | None:
+def _gateway_bus_wrapper(hooks: RunHooks, realism: Realism, mode: str) -> BusWrapper | None:
     """The hooks' wrapper, else the profile's frame loss (both directions) on the gateway's bus."""
     if hooks.wrap_gateway_bus is not None or realism.can_loss == 0:
         return hooks.wrap_gateway_bus
     p = realism.can_loss
-    return lambda bus: FaultyBus(bus, drop_p=p, drop_rx_p=p, seed=7)
+    per_frame = mode == "realtime"  # the same frames lost in every real-time run
+    return lambda bus: FaultyBus(bus, drop_p=p, drop_rx_p=p, seed=7, per_frame=per_frame)
 
 
 def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:

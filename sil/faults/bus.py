@@ -56,7 +56,11 @@ class FaultyBus(can.BusABC):
         mutate: Mutation | None = None,
         tagger: Callable[[], object] | None = None,
         seed: int = 0,
+        per_frame: bool = False,
     ) -> None:
+        """per_frame: losses drawn per (direction, frame id) stream, so the n-th frame of an id
+        is lost or not whatever the frames of other ids around it (real time, where the
+        interleaving varies run to run); else one generator for everything (lockstep's pattern)."""
         self.inner = inner
         self.channel_info = f"faulty({inner.channel_info})"
         self.drop_p, self.drop_rx_p, self.delay_s = drop_p, drop_rx_p, delay_s
@@ -64,6 +68,8 @@ class FaultyBus(can.BusABC):
         self.counts = FaultCounts()
         self.sent_cmds: deque[SentCmd] = deque()
         self._rng = random.Random(seed)
+        self.seed, self.per_frame = seed, per_frame
+        self._streams: dict[tuple[str, int], random.Random] = {}
         self._cmd_index = 0
         self._lock = threading.Lock()
         self._queue: list[tuple[float, int, can.Message, bool, object]] = []
@@ -81,7 +87,7 @@ class FaultyBus(can.BusABC):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         with self._lock:
             self.counts.sent += 1
-            if self._rng.random() < self.drop_p:
+            if self._lost("tx", msg.arbitration_id, self.drop_p):
                 self.counts.dropped_tx += 1
                 return
             out = [(msg, False)]
@@ -124,10 +130,19 @@ class FaultyBus(can.BusABC):
                 with contextlib.suppress(can.CanError):  # a full bus loses it, as a real one
                     self._put(msg, injected, tag, 0.01)
 
+    def _lost(self, direction: str, arbitration_id: int, p: float) -> bool:
+        if not self.per_frame:
+            return self._rng.random() < p
+        stream = self._streams.get((direction, arbitration_id))
+        if stream is None:  # a str seed is hashed with SHA-512: the same stream in every process
+            stream = random.Random(f"{self.seed}:{direction}:{arbitration_id:x}")
+            self._streams[(direction, arbitration_id)] = stream
+        return stream.random() < p
+
     # -- receiving --------------------------------------------------------------------------
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         msg = self.inner.recv(timeout=timeout)
-        if msg is not None and self._rng.random() < self.drop_rx_p:
+        if msg is not None and self._lost("rx", msg.arbitration_id, self.drop_rx_p):
             self.counts.dropped_rx += 1
             return None, False
         return msg, False
