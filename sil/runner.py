@@ -34,11 +34,14 @@ from controller.model import STATE_NAMES
 from controller.reference import ReferencePath
 from gateway.bus import BusConfig, open_bus
 from gateway.codec import CanCodec
+from gateway.core import CoreConfig
+from gateway.e2e import counter_tolerance
 from gateway.ecu_rules import EcuRulesConfig
 from scenario import ScenarioError
 from sil.closed_loop import ClosedLoopLog, default_steps, start_state, write_outputs
 from sil.components import BusWrapper, Components, ComponentSpec, mesh
 from sil.credentials import RunCredentials
+from sil.engagement import engagement_metrics
 from sil.estimation_metrics import EstimateLog, estimation_metrics
 from sil.faults.bus import FaultyBus
 from sil.fmu_check import FmuCheckError, check_plant_fmu
@@ -288,7 +291,7 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
             keys,
             bus,
             ports,
-            wrap_gateway_bus=_gateway_bus_wrapper(hooks, realism),
+            wrap_gateway_bus=_gateway_bus_wrapper(hooks, realism, config.mode),
             credentials=credentials,
             reference=reference.states(),
             sensing=realism.sensing,
@@ -337,6 +340,16 @@ def _run(config: RunConfig, hooks: RunHooks, setup: tuple, started: list[bool]) 
 # The SIL models the ECU's operator: a fault is acknowledged 0.5 s after the ECU went off, so it
 # stays visible in ecu/status that long and motion resumes only after it (ramped up).
 SIL_ECU = EcuRulesConfig(auto_acknowledge_s=0.5)
+
+
+def sil_ecu(mode: str, Ts: float) -> EcuRulesConfig:
+    """The SIL's ECU for a run: its alive-counter check tolerates the losses its timeout does
+    (gateway.e2e.counter_tolerance), for the cycle the gateway sends at in this mode:
+    one frame per step in lockstep (2: one lost frame), the 50 ms cycle in real time (4)."""
+    cycle = CoreConfig().cmd_cycle_s if mode == "realtime" else Ts
+    return replace(SIL_ECU, max_delta_counter=counter_tolerance(SIL_ECU.timeout_s, cycle))
+
+
 BYTES_PER_STEP = 30_000  # MCAP + candump + BLF + trajectory, measured ~12 kB; twice for margin
 SPARE_BYTES = 5 << 20
 
@@ -412,7 +425,7 @@ def _plant(
         initial=dict(zip(STATE_NAMES, map(float, x0), strict=True)),
         noise_std=config.noise_std,
         latency_steps=config.latency_steps,
-        ecu=SIL_ECU,
+        ecu=sil_ecu(config.mode, nmpc.Ts),
         sensors=realism.sensors,
         actuators=realism.actuators,
     )
@@ -438,15 +451,16 @@ def _ecu_bus_with_loss(config: RunConfig, bus: BusConfig, realism: Realism) -> c
         return None
     p = realism.can_loss
     raw = open_bus(bus, [CanCodec().cmd.frame_id])
-    return FaultyBus(raw, drop_p=p, drop_rx_p=p, seed=7)
+    return FaultyBus(raw, drop_p=p, drop_rx_p=p, seed=7, per_frame=config.mode == "realtime")
 
 
-def _gateway_bus_wrapper(hooks: RunHooks, realism: Realism) -> BusWrapper | None:
+def _gateway_bus_wrapper(hooks: RunHooks, realism: Realism, mode: str) -> BusWrapper | None:
     """The hooks' wrapper, else the profile's frame loss (both directions) on the gateway's bus."""
     if hooks.wrap_gateway_bus is not None or realism.can_loss == 0:
         return hooks.wrap_gateway_bus
     p = realism.can_loss
-    return lambda bus: FaultyBus(bus, drop_p=p, drop_rx_p=p, seed=7)
+    per_frame = mode == "realtime"  # the same frames lost in every real-time run
+    return lambda bus: FaultyBus(bus, drop_p=p, drop_rx_p=p, seed=7, per_frame=per_frame)
 
 
 def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:
@@ -646,6 +660,7 @@ def _metrics(
         "frames_on_bus": int(frames_on_bus),
         "gateway": {k: int(v) for k, v in gateway_counts.items()},
     }
+    metrics["engagement"] = engagement_metrics(loop.records)
     last = loop.records[-1].applied
     metrics["exit"] = {
         "reason": loop.exit_reason,
