@@ -40,6 +40,7 @@ from controller.guidance import (
 from controller.model import NU, NX, controller_to_plant
 from controller.reference import Arc, Line, sample_path
 from controller.solver_api import SolveResult
+from controller.steady_turn import front_speed_reference
 
 
 @pytest.fixture(scope="module")
@@ -669,3 +670,17 @@ def test_progress_may_follow_as_far_as_the_point_moved_in_both_coordinates(
     assert g.progress == pytest.approx(0.0, abs=1e-9)
     g.step(_plant(x=2.0, y=2.0, theta=math.pi / 2), 1)
     assert g.progress == pytest.approx(2.0, abs=1e-9)
+
+
+def test_the_speed_window_holds_the_last_reference_speed_past_an_even_length_end() -> None:
+    """An even number of samples (len ^ 1 is len + 1, not len - 1): past the end, every node
+    takes the last sample's v_ref."""
+    ff = TIME_CFG.updated(speed_feedforward=True)
+    states = sample_path([Line(np.zeros(2), np.array([4.9, 0.0]), 1.0)], ff.Ts).states()
+    assert len(states) % 2 == 0
+    v_ref = front_speed_reference(states, ff.Ts, ff.vehicle, ff.model)
+    rec = Rewritten(BaselineSolver(ff), {})
+    t = len(states) - 3
+    Guidance(ff, states, rec).step(states[t], t)
+    nodes = np.minimum(np.arange(t, t + ff.N + 1), len(states) - 1)
+    np.testing.assert_array_equal(rec.calls[0][1][:, NX], v_ref[nodes])
