@@ -163,7 +163,10 @@ class Guidance:
         servos: [gamma_cmd, phi_cmd, v_act] of a lagged NMPC model (config.lags), e.g. an
         estimator's; None: the servos settled (the angles as measured, the last speed command).
         """
-        x = np.asarray(x_plant, dtype=float) if np.shape(x_plant) == (NX,) else x_plant
+        try:  # an array for the jackknife check
+            x = np.asarray(x_plant, dtype=float)
+        except (TypeError, ValueError):  # not numeric, or ragged: validate_plant_state says so
+            x = x_plant
         beta_reason = self._beta_out_of_range(x)
         if beta_reason:  # a jackknifing plant is a fault to stop on, not a bad message
             x = np.array(x, dtype=float)

@@ -102,7 +102,18 @@ def test_a_yaw_is_not_a_position_and_the_position_message_shows_x_and_y(
         validate_plant_state(state)
 
 
-@pytest.mark.parametrize("state", [["a"] * 5, ["a"] * 7, {"x": 1.0}, [[0.0] * 6] * 2])
+@pytest.mark.parametrize(
+    "state",
+    [
+        ["a"] * 5,
+        ["a", 0, 0, 0, 0, 0],  # six entries: was numpy's own ValueError
+        [{}] * 6,  # was a raw TypeError
+        [[1.0, 2.0], [3.0]] * 3,  # ragged: numpy cannot even take its shape
+        ["a"] * 7,
+        {"x": 1.0},
+        [[0.0] * 6] * 2,
+    ],
+)
 def test_a_non_numeric_plant_state_of_any_shape_is_named_so(
     solver: BaselineSolver, state: object
 ) -> None:
