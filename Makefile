@@ -9,9 +9,9 @@ FMU     := $(FMU_DIR)/ArticulatedTractorTrailer.fmu
 FMU_SRC := $(shell find fmu -type f -not -name '*.md' 2>/dev/null)
 RUN_ARGS ?=
 
-.PHONY: setup fmu test check slow run bench clean socketcan-test mutation
+.PHONY: setup fmu ekf test check slow run bench clean socketcan-test mutation
 
-setup: $(STAMP) $(FMU)
+setup: $(STAMP) $(FMU) ekf
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON3) -m venv $(VENV)
@@ -26,6 +26,11 @@ $(FMU): $(STAMP) $(FMU_SRC)
 	  -DFMI_HEADERS_ROOT="$$($(PY) -c 'import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), "c-code"))')"
 	cmake --build $(FMU_DIR) --parallel 2
 	test -f $@
+
+# The EKF's functions compiled to C once (controller/codegen.py): build/codegen/, keyed by a hash
+# of the generated source, so this is quick when nothing changed and tests never wait for gcc.
+ekf: $(STAMP)
+	$(PY) -m controller.ekf_library
 
 # Set-up needs the package registries; the checks then run in a private network namespace.
 test: setup

@@ -20,14 +20,11 @@ import itertools
 import logging
 import math
 from collections import Counter
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from contract.measurement import Reading
-from controller import kalman_update
 from controller.buffered import Buffered
 from controller.delay import (
     D2,
@@ -38,9 +35,12 @@ from controller.delay import (
     Lags,
     Predictor,
     extended,
+    parameters,
     pieces,
 )
-from controller.model import ACTUATED_STATE_NAMES, VehicleParams
+from controller.ekf_library import library
+from controller.kalman_update import ANGLE_STATES, GNSS_ROWS, READINGS, ROWS
+from controller.model import ACTUATED_STATE_NAMES, NU, VehicleParams
 
 log = logging.getLogger("tractor_sil.estimator")
 
@@ -61,6 +61,10 @@ POSITION_LIMIT = 1e5
 ANGLE_LIMIT = math.pi / 2
 HEADING_LIMIT = math.pi + 1e-9  # headings arrive wrapped
 STATE_INDEX = {name: ACTUATED_STATE_NAMES.index(name) for name in ("gamma", "phi", "beta")}
+assert all(ANGLE_STATES[name] == i for name, i in STATE_INDEX.items())
+DIMENSION = {"gnss": GNSS_ROWS, "gamma": 1, "phi": 1, "beta": 1}  # rows of each reading
+SLOT = {name: i for i, name in enumerate(READINGS)}  # a reading's entry in the update's mask
+ROW = {"gnss": 0, "gamma": GNSS_ROWS, "phi": GNSS_ROWS + 1, "beta": GNSS_ROWS + 2}  # its first z
 MAX_STD = {"gnss": 100.0, "heading": 1.0, "gamma": 1.0, "phi": 1.0, "beta": 1.0}
 
 
@@ -131,21 +135,6 @@ class EstimatorConfig:
             raise ValueError("estimator.gating must be true or false")
 
 
-def _antenna(p: VehicleParams, body: str, lever: float) -> ca.Function:
-    """[x, y, heading] of the antenna as a function of the state, with its Jacobian."""
-    x = ca.SX.sym("x", NXA)
-    theta_r, gamma, beta = x[2], x[3], x[4]
-
-    def e(a: ca.SX) -> ca.SX:
-        return ca.vertcat(ca.cos(a), ca.sin(a))
-
-    joint = x[0:2] + x[D2] * e(theta_r - beta) + (p.d1 + p.L_r) * e(theta_r)
-    heading = theta_r + gamma if body == "front" else theta_r
-    pos = joint + lever * e(heading) if body == "front" else joint - lever * e(heading)
-    h = ca.vertcat(pos, heading)
-    return ca.Function("antenna", [x], [h, ca.jacobian(h, x)])
-
-
 class Ekf:
     def __init__(
         self,
@@ -156,18 +145,16 @@ class Ekf:
     ) -> None:
         self.config, self.vehicle, self.history = config, vehicle, history
         self.predictor = predictor or Predictor(vehicle, config.lags)
-        antenna = _antenna(vehicle, config.gnss_body, config.gnss_lever_arm)
-        self._antenna = Buffered(antenna)
-        x, u, dt, xn = self.predictor.symbolic
-        h, H = antenna(xn)
-        # one call per RK4 piece: the step, its Jacobian and the antenna map at the step's end
-        propagate = ca.Function("propagate", [x, u, dt], [xn, ca.jacobian(xn, x), h, H])
-        self._propagate = Buffered(propagate)
         initial, process = _model_error_stds(config)
         self._q = np.concatenate([config.process_std, process]) ** 2
+        # the compiled prediction and update (controller.ekf_library), this configuration bound
+        p = parameters(vehicle, self.predictor.lags, config.gnss_body, config.gnss_lever_arm)
+        functions = library()
+        self._piece = Buffered(functions.piece, fixed={4: self._q, 6: p})
+        self._update = Buffered(functions.fuse, fixed={4: self._q, 9: p})
+        self._z, self._var = np.zeros(ROWS), np.ones(ROWS)  # one time stamp's readings
         self.x: np.ndarray | None = None  # None until initialised
         self.P = np.diag(np.concatenate([config.initial_std, initial]) ** 2)
-        self._no_gnss = np.zeros((kalman_update.GNSS_ROWS, NXA))  # no fix in an update
         self.t = 0.0
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
@@ -253,65 +240,74 @@ class Ekf:
 
     # -- EKF --------------------------------------------------------------------------------
     def predict_to(self, t: float) -> None:
-        self.x, self.P, _ = self._predicted(t)
+        x, P, u, h, dt = self._last_piece(t)
+        if h > 0:
+            x, P = self._piece(x, P, u, h, dt)
+        self.x, self.P = x, P
         self.t = max(self.t, t)
 
-    def _predicted(self, t: float) -> tuple[np.ndarray, np.ndarray, list[np.ndarray] | None]:
-        """x, P at t under the commands in force since the estimate's time stamp, and the
-        antenna's [h, H] there (None: no prediction, t is the estimate's own time)."""
+    def _last_piece(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+        """The prediction to t under the commands in force since the estimate's time stamp, but
+        its last RK4 piece: (x, P, u, h, dt) for piece or fuse (dt: the process noise's time,
+        the segment's duration at its last piece). h = 0 when t is the estimate's own time:
+        then piece and fuse leave x and P as they are."""
         assert self.x is not None
-        x, P, antenna = self.x, self.P, None
-        for dt, u in self.history.segments(self.t, t):
-            A: np.ndarray | None = None
-            for h in pieces(dt):
-                x, J, *antenna = self._propagate(x, u, h)
-                A = J if A is None else J @ A
-            if A is not None:
-                P = A @ P @ A.T + np.diag(self._q * dt)
-        return x, P, antenna
+        x, P = self.x, self.P
+        segments = self.history.segments(self.t, t)
+        for i, (duration, u) in enumerate(segments):
+            steps = pieces(duration)
+            for j, h in enumerate(steps):
+                dt = duration if j == len(steps) - 1 else 0.0  # the noise once per segment
+                if i == len(segments) - 1 and dt:
+                    return x, P, u, h, dt
+                x, P = self._piece(x, P, u, h, dt)
+        return x, P, np.zeros(NU), 0.0, 0.0
 
     def _fuse(self, group: list[Reading]) -> None:
         """Predict to the readings' time, gate each one alone, update with the accepted ones at
         once; rejected readings leave everything as it was."""
         if self.x is None:
             return
-        x, P, antenna = self._predicted(group[0].t)
-        rows = [_Rows.of(r, x, antenna or self._antenna) for r in group]
-        rows.sort(key=lambda row: row.state >= 0)  # the fix first (kalman_update.update)
-        while rows:
-            x_next, P_next, distance2 = self._update(x, P, rows)
+        mask = np.zeros(len(READINGS))
+        for r in group:
+            self._place(r)
+            mask[SLOT[r.sensor]] = 1.0
+        prediction = self._last_piece(group[0].t)
+        while True:
+            x_next, P_next, distance2 = self._update(*prediction, self._z, self._var, mask)
+            if not self.config.gating:
+                break
             failed = [
-                row
-                for row, d in zip(rows, distance2, strict=True)
-                if self.config.gating and d > CHI2_999[len(row.nu)]
+                r
+                for r in group
+                if mask[SLOT[r.sensor]]
+                and distance2[SLOT[r.sensor]] > CHI2_999[DIMENSION[r.sensor]]
             ]
             if not failed:
                 break
-            for row in failed:
-                self._reject(row.reading, "outlier")
-            rows = [row for row in rows if row not in failed]
-        if not rows:
-            return
+            for r in failed:
+                self._reject(r, "outlier")
+                mask[SLOT[r.sensor]] = 0.0
+            if not mask.any():
+                return
         nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
         x_next[D2] = min(max(x_next[D2], 0.5 * nominal), 2.0 * nominal)
         self.x, self.P = x_next, P_next
         self.t = max(self.t, group[0].t)
-        self.accepted += len(rows)
-        if rows[0].state < 0:
+        self.accepted += int(mask.sum())
+        if mask[SLOT["gnss"]]:
             self.last_position_t = group[0].t
 
-    def _update(
-        self, x: np.ndarray, P: np.ndarray, rows: list[_Rows]
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """x+, P+ by all of rows (the fix first) and each one's squared Mahalanobis distance."""
-        gnss = rows[0].state < 0
-        angles = rows[1:] if gnss else rows
-        update = kalman_update.update(gnss, tuple(row.state for row in angles))
-        H_gnss = rows[0].H if gnss else self._no_gnss
-        nu = [v for row in rows for v in row.nu]
-        var = [v for row in rows for v in row.var]
-        x_next, P_next, distance2 = update(x, P, H_gnss, nu, var)
-        return x_next, P_next, distance2
+    def _place(self, r: Reading) -> None:
+        """r's values and variances into the update's z and var."""
+        row, v, std = ROW[r.sensor], r.values, r.std
+        if r.sensor == "gnss":
+            self._z[row : row + GNSS_ROWS] = v["x"], v["y"], v["heading"]
+            for k, name in enumerate(("x", "y", "heading")):
+                self._var[row + k] = max(std.get(name, 0.01), 1e-6) ** 2
+        else:
+            self._z[row] = v[r.sensor]
+            self._var[row] = max(std.get(r.sensor, math.radians(0.1)), 1e-6) ** 2
 
     @property
     def std(self) -> np.ndarray:
@@ -355,36 +351,3 @@ def _same_time(batch: list[Reading]) -> list[list[Reading]]:
         else:
             groups.append([r])
     return groups
-
-
-@dataclass(frozen=True, eq=False)
-class _Rows:
-    """One reading's rows in an update: its innovation, variances and, for a GNSS fix (state
-    -1), the antenna's Jacobian; a directly measured state's index otherwise (a unit row)."""
-
-    reading: Reading
-    state: int
-    nu: list[float]
-    var: list[float]
-    H: np.ndarray | None = None
-
-    @classmethod
-    def of(
-        cls, r: Reading, x: np.ndarray, antenna: list[np.ndarray] | Callable[..., list[np.ndarray]]
-    ) -> _Rows:
-        if r.sensor == "gnss":
-            h, H = antenna if isinstance(antenna, list) else antenna(x)
-            nu, var = _gnss_innovation(r, h)
-            return cls(r, -1, nu, var, H)
-        i = STATE_INDEX[r.sensor]
-        var = max(r.std.get(r.sensor, math.radians(0.1)), 1e-6) ** 2
-        return cls(r, i, [r.values[r.sensor] - float(x[i])], [var])
-
-
-def _gnss_innovation(r: Reading, h: np.ndarray) -> tuple[list[float], list[float]]:
-    """The fix's innovation against the antenna's predicted [x, y, heading] and its variances."""
-    v = r.values
-    innovation = [v["x"] - float(h[0]), v["y"] - float(h[1]), v["heading"] - float(h[2])]
-    innovation[2] = (innovation[2] + math.pi) % (2 * math.pi) - math.pi  # headings arrive wrapped
-    var = [max(r.std.get(k, 0.01), 1e-6) ** 2 for k in ("x", "y", "heading")]
-    return innovation, var

@@ -1,41 +1,74 @@
-"""The EKF's measurement update and its gate statistics as one CasADi Function per row set.
+"""The EKF's measurement model and update, symbolic: the GNSS antenna map and the Kalman update
+by any subset of one time stamp's readings, with each reading's gate statistic.
 
-numpy's small linear algebra costs 20-50 µs per np.linalg.solve on this (loaded) machine, its
-wrapper rather than the arithmetic: the update of a fix and three angles took ~120 µs in numpy
-calls. As one Function per row set (built once per process and cached; the rows are a GNSS fix
-[x, y, heading] whose Jacobian is an input, and unit rows of directly measured states), the gate
-distances and the update are one buffered call."""
+The readings of one time stamp are at most a GNSS fix [x, y, heading] and the three joint
+encoders; READINGS fixes their order and a mask says which are there, so one expression serves
+every subset (controller.ekf_library compiles it to C once). A masked reading's rows are zero in
+H and its innovation, and its block of S is the identity: it changes nothing, exactly."""
 
 from __future__ import annotations
 
-import functools
+import math
 
 import casadi as ca
 
-from controller.buffered import Buffered
-from controller.delay import NXA
+from controller.extended_model import D2, NP, NXA
 
-GNSS_ROWS = 3
+READINGS: tuple[str, ...] = ("gnss", "gamma", "phi", "beta")
+ANGLE_STATES = {"gamma": 3, "phi": 5, "beta": 4}  # the state each encoder measures directly
+GNSS_ROWS = 3  # x, y, heading
+ROWS = GNSS_ROWS + len(ANGLE_STATES)  # z: [x, y, heading, gamma, phi, beta]
 
 
-@functools.cache
-def update(gnss: bool, states: tuple[int, ...]) -> Buffered:
-    """(x, P, H_gnss, nu, var) -> (x+, P+, distance2): the Kalman update by the stacked
-    innovations nu of a GNSS fix (if gnss, first; H_gnss its 3 x NXA Jacobian, ignored
-    otherwise) and readings of the states `states` (unit rows), each with its variance var; P+
-    symmetrised; distance2 the squared Mahalanobis distance of each reading's innovation alone
-    (the fix's 3 rows as one, then one per state), for the gate."""
-    x, P = ca.SX.sym("x", NXA), ca.SX.sym("P", NXA, NXA)
-    H_gnss = ca.SX.sym("H_gnss", GNSS_ROWS, NXA)
-    g = GNSS_ROWS if gnss else 0
-    nu, var = ca.SX.sym("nu", g + len(states)), ca.SX.sym("var", g + len(states))
+def antenna(x: ca.SX, p: ca.SX) -> ca.SX:
+    """[x, y, heading] of the antenna (x a symbol or an expression): p[6] = 1 on the front body (heading theta_r + gamma,
+    lever arm p[7] ahead of the joint), 0 on the rear (theta_r, p[7] behind the joint)."""
+    theta_r, gamma, beta = x[2], x[3], x[4]
+    L_r, d1, front, lever = p[1], p[2], p[6], p[7]
+
+    def e(a: ca.SX) -> ca.SX:
+        return ca.vertcat(ca.cos(a), ca.sin(a))
+
+    joint = x[0:2] + x[D2] * e(theta_r - beta) + (d1 + L_r) * e(theta_r)
+    heading = ca.if_else(front, theta_r + gamma, theta_r)
+    return ca.vertcat(joint + ca.if_else(front, lever, -lever) * e(heading), heading)
+
+
+def update(
+    x: ca.SX, P: ca.SX, z: ca.SX, var: ca.SX, mask: ca.SX, p: ca.SX
+) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(x+, P+ symmetrised, distance2) of the update of x, P by the readings z (ROWS, variances
+    var) that mask (one 0/1 per READINGS entry) says are there; distance2 per READINGS entry: the
+    squared Mahalanobis distance of that reading's innovation alone (the fix's 3 rows as one),
+    for the gate; 0 for a masked one."""
+    h, H_gnss = _antenna_map()(x, p)
+    states = list(ANGLE_STATES.values())
+    heading = z[2] - h[2]
+    nu = ca.vertcat(
+        z[0:2] - h[0:2], _wrapped(heading), *(z[3 + j] - x[i] for j, i in enumerate(states))
+    )
     unit = ca.DM.eye(NXA)
-    H = ca.vertcat(*([H_gnss] if gnss else []), *(unit[i, :] for i in states))
-    PHt = ca.mtimes(P, H.T)
-    S = ca.mtimes(H, PHt) + ca.diag(var)
+    H = ca.vertcat(H_gnss, *(unit[i, :] for i in states))
+    m = ca.vertcat(mask[0], mask[0], mask[0], mask[1:])  # one per row
+    H, nu = ca.diag(m) @ H, m * nu
+    PHt = P @ H.T
+    S = H @ PHt + ca.diag(m * var + (1 - m))
     K = ca.solve(S, PHt.T).T
-    P_next = P - ca.mtimes(K, PHt.T)
-    fix = [ca.dot(nu[:g], ca.solve(S[:g, :g], nu[:g]))] if gnss else []
-    distance2 = ca.vertcat(*fix, *(nu[j] ** 2 / S[j, j] for j in range(g, g + len(states))))
-    outputs = [x + ca.mtimes(K, nu), 0.5 * (P_next + P_next.T), distance2]
-    return Buffered(ca.Function("kalman_update", [x, P, H_gnss, nu, var], outputs))
+    P_next = P - K @ PHt.T
+    g = GNSS_ROWS
+    fix = ca.dot(nu[:g], ca.solve(S[:g, :g], nu[:g]))
+    distance2 = ca.vertcat(fix, *(nu[j] ** 2 / S[j, j] for j in range(g, ROWS)))
+    return x + K @ nu, 0.5 * (P_next + P_next.T), distance2
+
+
+def _antenna_map() -> ca.Function:
+    """(x, p) -> the antenna's [x, y, heading] and its Jacobian (x may then be an expression)."""
+    x, p = ca.SX.sym("x", NXA), ca.SX.sym("p", NP)
+    h = antenna(x, p)
+    return ca.Function("antenna", [x, p], [h, ca.jacobian(h, x)])
+
+
+def _wrapped(a: ca.SX) -> ca.SX:
+    """a in [-pi, pi), as Python's (a + pi) % (2 pi) - pi (headings arrive wrapped)."""
+    r = ca.fmod(a + math.pi, 2 * math.pi)
+    return ca.if_else(r < 0, r + 2 * math.pi, r) - math.pi

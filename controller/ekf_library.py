@@ -1,0 +1,128 @@
+"""The EKF's and the delay prediction's Functions, compiled to C as one library.
+
+- step(x, u, h, p) -> x after one RK4 piece of length h (the delay prediction);
+- piece(x, P, u, h, q, dt, p) -> (x', J P J' + diag(q dt)): one RK4 piece and the covariance
+  carried by its Jacobian J, plus the process noise of dt (the segment's duration after its last
+  piece, 0 after the others);
+- fuse(x, P, u, h, q, dt, z, var, mask, p) -> (x+, P+, distance2): piece, then the Kalman update
+  by the readings mask selects and their gate distances (controller.kalman_update), one call.
+
+p is extended_model.parameters(...): one library serves every configuration. fuse calls piece's
+and the update's code (an MX composition), it does not repeat it: the C library stays small
+enough to stay in the caches between two steps of the NMPC. Built once per process; the C
+library once per source (controller.codegen; `make setup` builds it: `python -m
+controller.ekf_library`)."""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import sys
+from pathlib import Path
+from typing import NamedTuple
+
+import casadi as ca
+
+from controller import codegen, extended_model, kalman_update, model
+from controller.extended_model import NP, NXA, rk4_piece
+from controller.model import NU
+
+NAME = "tractor_sil_ekf"
+
+
+class Library(NamedTuple):
+    step: ca.Function
+    piece: ca.Function
+    fuse: ca.Function
+    compiled: bool  # False: CasADi's virtual machine (no C compiler here)
+
+
+NAMES = ("ekf_step", "ekf_piece", "ekf_fuse")
+# The modules whose code shapes the generated source: their text keys the cached library (a
+# test checks the cached library against the source generated now).
+DEFINING_MODULES = (codegen, extended_model, kalman_update, model, sys.modules[__name__])
+
+
+@functools.cache
+def library() -> Library:
+    (step, piece, fuse), compiled = codegen.compiled(NAME, symbolic, NAMES, key())
+    return Library(step, piece, fuse, compiled)
+
+
+def key() -> str:
+    return "\n".join(Path(inspect.getfile(m)).read_text() for m in DEFINING_MODULES)
+
+
+def symbolic() -> list[ca.Function]:
+    """step, piece and fuse as CasADi Functions (dense outputs, common subexpressions shared)."""
+    x, P = ca.SX.sym("x", NXA), ca.SX.sym("P", NXA, NXA)
+    u, h, dt, q = ca.SX.sym("u", NU), ca.SX.sym("h"), ca.SX.sym("dt"), ca.SX.sym("q", NXA)
+    p = ca.SX.sym("p", NP)
+    rows, readings = kalman_update.ROWS, len(kalman_update.READINGS)
+    z, var, mask = ca.SX.sym("z", rows), ca.SX.sym("var", rows), ca.SX.sym("mask", readings)
+    xn = rk4_piece(x, u, h, p)
+    J = _jacobian(xn, x)
+    step = _function(NAMES[0], [x, u, h, p], [xn])
+    piece = _function(NAMES[1], [x, P, u, h, q, dt, p], [xn, J @ P @ J.T + ca.diag(q * dt)])
+    update = _function(
+        "ekf_update", [x, P, z, var, mask, p], kalman_update.update(x, P, z, var, mask, p)
+    )
+    return [step, piece, _fuse(piece, update)]
+
+
+def _fuse(piece: ca.Function, update: ca.Function) -> ca.Function:
+    """piece, then update, as an MX Function calling both (their code is not repeated)."""
+    inputs = [ca.MX.sym(piece.name_in(i), piece.sparsity_in(i)) for i in range(piece.n_in())]
+    x, P, u, h, q, dt, p = inputs
+    z, var, mask = (ca.MX.sym(update.name_in(i), update.sparsity_in(i)) for i in (2, 3, 4))
+    xn, Pn = piece(x, P, u, h, q, dt, p)
+    return ca.Function(
+        NAMES[2], [x, P, u, h, q, dt, z, var, mask, p], update(xn, Pn, z, var, mask, p)
+    )
+
+
+def _jacobian(xn: ca.SX, x: ca.SX) -> ca.SX:
+    """d xn / d x by reverse sweeps, rows of disjoint columns sharing one (a quarter fewer
+    instructions than ca.jacobian's choice here); the same sparsity as ca.jacobian."""
+    sparsity = ca.jacobian(xn, x).sparsity()
+    columns = [
+        set(sparsity.get_col()[k] for k in _row_nonzeros(sparsity, r)) for r in range(xn.numel())
+    ]
+    sweeps: list[tuple[list[int], set[int]]] = []  # rows, their columns
+    for r, cols in enumerate(columns):
+        free = next((s for s in sweeps if not s[1] & cols), None)
+        if free is None:
+            sweeps.append(([r], set(cols)))
+        else:
+            free[0].append(r)
+            free[1].update(cols)
+    seeds = ca.DM.zeros(xn.numel(), len(sweeps))
+    for j, (rows, _) in enumerate(sweeps):
+        for r in rows:
+            seeds[r, j] = 1.0
+    swept = ca.jtimes(xn, x, seeds, True)  # column j: J' seeds[:, j]
+    J = ca.SX(sparsity)
+    for j, (rows, _) in enumerate(sweeps):
+        for r in rows:
+            for c in columns[r]:
+                J[r, c] = swept[c, j]
+    return J
+
+
+def _row_nonzeros(sparsity: ca.Sparsity, row: int) -> list[int]:
+    return [k for k, r in enumerate(sparsity.row()) if r == row]
+
+
+def _function(name: str, inputs: list[ca.SX], outputs: list[ca.SX]) -> ca.Function:
+    # dense outputs: the buffers (controller.buffered) are plain arrays; cse: shared
+    # subexpressions evaluated once
+    return ca.Function(name, inputs, [ca.densify(o) for o in outputs], {"cse": True})
+
+
+if __name__ == "__main__":
+    import logging
+
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    built = library()
+    where = codegen.library_path(NAME, symbolic, key()) if built.compiled else "not compiled"
+    print(f"EKF library: {where}")
