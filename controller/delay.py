@@ -99,8 +99,10 @@ class CommandHistory:
         if t1 <= t0:
             return []
         lo = bisect.bisect_right(self._t, t0 + 1e-9)  # the changes strictly inside (t0, t1)
-        cuts = self._t[lo : bisect.bisect_left(self._t, t1 - 1e-9, lo)]
-        edges = [t0, *cuts, t1]
+        hi = bisect.bisect_left(self._t, t1 - 1e-9, lo)
+        if lo == hi:  # one input throughout (the loop's usual case)
+            return [(t1 - t0, self.at(t0))]
+        edges = [t0, *self._t[lo:hi], t1]
         return [(b - a, self.at(a)) for a, b in itertools.pairwise(edges)]
 
 

@@ -24,7 +24,7 @@ from typing import NamedTuple
 import casadi as ca
 
 from controller import codegen, extended_model, kalman_update, model
-from controller.extended_model import NP, NXA, rk4_piece
+from controller.extended_model import NP, NXA, RK4_SUBSTEPS, rk4_substep
 from controller.model import NU
 
 NAME = "tractor_sil_ekf"
@@ -54,20 +54,45 @@ def key() -> str:
 
 
 def symbolic() -> list[ca.Function]:
-    """step, piece and fuse as CasADi Functions (dense outputs, common subexpressions shared)."""
+    """step, piece and fuse as CasADi Functions: MX compositions calling small SX Functions (one
+    RK4 substep, with or without its Jacobian; the update), so the code of each is there once."""
     x, P = ca.SX.sym("x", NXA), ca.SX.sym("P", NXA, NXA)
-    u, h, dt, q = ca.SX.sym("u", NU), ca.SX.sym("h"), ca.SX.sym("dt"), ca.SX.sym("q", NXA)
-    p = ca.SX.sym("p", NP)
+    u, s, p = ca.SX.sym("u", NU), ca.SX.sym("s"), ca.SX.sym("p", NP)
     rows, readings = kalman_update.ROWS, len(kalman_update.READINGS)
     z, var, mask = ca.SX.sym("z", rows), ca.SX.sym("var", rows), ca.SX.sym("mask", readings)
-    xn = rk4_piece(x, u, h, p)
-    J = _jacobian(xn, x)
-    step = _function(NAMES[0], [x, u, h, p], [xn])
-    piece = _function(NAMES[1], [x, P, u, h, q, dt, p], [xn, J @ P @ J.T + ca.diag(q * dt)])
+    xs = rk4_substep(x, u, s, p)
+    substep = _function("ekf_substep", [x, u, s, p], [xs])
+    substep_jacobian = _function("ekf_substep_jacobian", [x, u, s, p], [xs, _jacobian(xs, x)])
     update = _function(
         "ekf_update", [x, P, z, var, mask, p], kalman_update.update(x, P, z, var, mask, p)
     )
+    step, piece = _step(substep), _piece(substep_jacobian)
     return [step, piece, _fuse(piece, update)]
+
+
+def _step(substep: ca.Function) -> ca.Function:
+    x, u, h, p = _mx_inputs(substep)
+    xk = x
+    for _ in range(RK4_SUBSTEPS):
+        xk = substep(xk, u, h / RK4_SUBSTEPS, p)
+    return ca.Function(NAMES[0], [x, u, h, p], [xk])
+
+
+def _piece(substep_jacobian: ca.Function) -> ca.Function:
+    """One RK4 piece (RK4_SUBSTEPS substeps over h) and the covariance its chained Jacobians carry,
+    plus the process noise of dt."""
+    x, u, h, p = _mx_inputs(substep_jacobian)
+    P, q, dt = ca.MX.sym("P", NXA, NXA), ca.MX.sym("q", NXA), ca.MX.sym("dt")
+    xk, J = x, None
+    for _ in range(RK4_SUBSTEPS):
+        xk, Jk = substep_jacobian(xk, u, h / RK4_SUBSTEPS, p)
+        J = Jk if J is None else Jk @ J
+    Pn = J @ P @ J.T + ca.diag(q * dt)
+    return ca.Function(NAMES[1], [x, P, u, h, q, dt, p], [xk, ca.densify(Pn)])
+
+
+def _mx_inputs(f: ca.Function) -> list[ca.MX]:
+    return [ca.MX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
 
 
 def _fuse(piece: ca.Function, update: ca.Function) -> ca.Function:

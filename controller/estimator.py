@@ -20,6 +20,7 @@ import itertools
 import logging
 import math
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,6 +67,7 @@ DIMENSION = {"gnss": GNSS_ROWS, "gamma": 1, "phi": 1, "beta": 1}  # rows of each
 SLOT = {name: i for i, name in enumerate(READINGS)}  # a reading's entry in the update's mask
 ROW = {"gnss": 0, "gamma": GNSS_ROWS, "phi": GNSS_ROWS + 1, "beta": GNSS_ROWS + 2}  # its first z
 MAX_STD = {"gnss": 100.0, "heading": 1.0, "gamma": 1.0, "phi": 1.0, "beta": 1.0}
+GNSS_NAMES = frozenset(("x", "y", "heading"))
 
 
 def _positive(owner: str, value: object) -> float:
@@ -206,23 +208,24 @@ class Ekf:
             self._fuse(group)
 
     def _check(self, r: Reading, now: float) -> str | None:
-        if r.sensor not in ("gnss", "gamma", "phi", "beta"):
+        sensor, values, std, t = r.sensor, r.values, r.std, r.t
+        if sensor not in SLOT:
             return "unknown_sensor"
-        if r.sensor == "gnss" and r.quality == "none":
+        if sensor == "gnss" and r.quality == "none":
             return "no_fix"
-        values = [*r.values.values(), *r.std.values()]
-        if not all(math.isfinite(v) for v in values):
+        finite = math.isfinite
+        if not (all(map(finite, values.values())) and all(map(finite, std.values()))):
             return "non_finite"
-        if not _in_range(r):
+        if not _in_range(sensor, values, std):
             return "out_of_range"
-        if r.t > now + 1e-6:
+        if t > now + 1e-6:
             return "future"
-        last = self._last_t.get(r.sensor)
-        if last is not None and r.t == last:
+        last = self._last_t.get(sensor)
+        if last is not None and t == last:
             return "duplicate"
-        if (last is not None and r.t < last) or (self.x is not None and r.t < self.t - 1e-9):
+        if (last is not None and t < last) or (self.x is not None and t < self.t - 1e-9):
             return "out_of_order"
-        if now - r.t > self.config.max_age_s + 1e-9:
+        if now - t > self.config.max_age_s + 1e-9:
             return "stale"
         return None
 
@@ -327,19 +330,22 @@ def _model_error_stds(c: EstimatorConfig) -> tuple[np.ndarray, np.ndarray]:
     return initial, process
 
 
-def _in_range(r: Reading) -> bool:
-    if r.sensor == "gnss":
-        names = set(r.values)
-        if names != {"x", "y", "heading"}:
+def _in_range(sensor: str, values: Mapping[str, float], std: Mapping[str, float]) -> bool:
+    if sensor == "gnss":
+        if values.keys() != GNSS_NAMES:
             return False
-        pos_ok = abs(r.values["x"]) <= POSITION_LIMIT and abs(r.values["y"]) <= POSITION_LIMIT
-        std_ok = all(0 < r.std.get(k, 0.01) <= MAX_STD["gnss"] for k in ("x", "y")) and (
-            0 < r.std.get("heading", 0.01) <= MAX_STD["heading"]
+        position, sigma = POSITION_LIMIT, MAX_STD["gnss"]
+        return (
+            abs(values["x"]) <= position
+            and abs(values["y"]) <= position
+            and abs(values["heading"]) <= HEADING_LIMIT
+            and 0 < std.get("x", 0.01) <= sigma
+            and 0 < std.get("y", 0.01) <= sigma
+            and 0 < std.get("heading", 0.01) <= MAX_STD["heading"]
         )
-        return pos_ok and abs(r.values["heading"]) <= HEADING_LIMIT and std_ok
-    if set(r.values) != {r.sensor}:
+    if len(values) != 1 or sensor not in values:
         return False
-    return abs(r.values[r.sensor]) < ANGLE_LIMIT and 0 < r.std.get(r.sensor, 0.01) <= 1.0
+    return abs(values[sensor]) < ANGLE_LIMIT and 0 < std.get(sensor, 0.01) <= 1.0
 
 
 def _same_time(batch: list[Reading]) -> list[list[Reading]]:

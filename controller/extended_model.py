@@ -111,14 +111,19 @@ def xdot(x: ca.SX, u: ca.SX, p: ca.SX) -> ca.SX:
 
 def rk4_piece(x: ca.SX, u: ca.SX, h: ca.SX, p: ca.SX) -> ca.SX:
     """RK4_SUBSTEPS explicit RK4 steps over h, input held: the symbolic end state."""
-    step, xk = h / RK4_SUBSTEPS, x
+    xk = x
     for _ in range(RK4_SUBSTEPS):
-        k1 = xdot(xk, u, p)
-        k2 = xdot(xk + step / 2 * k1, u, p)
-        k3 = xdot(xk + step / 2 * k2, u, p)
-        k4 = xdot(xk + step * k3, u, p)
-        xk = xk + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xk = rk4_substep(xk, u, h / RK4_SUBSTEPS, p)
     return xk
+
+
+def rk4_substep(x: ca.SX, u: ca.SX, step: ca.SX, p: ca.SX) -> ca.SX:
+    """One explicit RK4 step of length `step`, input held."""
+    k1 = xdot(x, u, p)
+    k2 = xdot(x + step / 2 * k1, u, p)
+    k3 = xdot(x + step / 2 * k2, u, p)
+    k4 = xdot(x + step * k3, u, p)
+    return x + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def _nonzero(tau: ca.SX) -> ca.SX:
