@@ -56,18 +56,18 @@ def key() -> str:
 def symbolic() -> list[ca.Function]:
     """step, piece and fuse as CasADi Functions: MX compositions calling small SX Functions (one
     RK4 substep, with or without its Jacobian; the update), so the code of each is there once."""
-    x, P = ca.SX.sym("x", NXA), ca.SX.sym("P", NXA, NXA)
+    x, _P = ca.SX.sym("x", NXA), ca.SX.sym("P", NXA, NXA)
     u, s, p = ca.SX.sym("u", NU), ca.SX.sym("s"), ca.SX.sym("p", NP)
     rows, readings = kalman_update.ROWS, len(kalman_update.READINGS)
     z, var, mask = ca.SX.sym("z", rows), ca.SX.sym("var", rows), ca.SX.sym("mask", readings)
     xs = rk4_substep(x, u, s, p)
     substep = _function("ekf_substep", [x, u, s, p], [xs])
     substep_jacobian = _function("ekf_substep_jacobian", [x, u, s, p], [xs, _jacobian(xs, x)])
-    update = _function(
-        "ekf_update", [x, P, z, var, mask, p], kalman_update.update(x, P, z, var, mask, p)
+    innovation = _function(
+        "ekf_innovation", [x, z, var, mask, p], kalman_update.innovation(x, z, var, mask, p)
     )
     step, piece = _step(substep), _piece(substep_jacobian)
-    return [step, piece, _fuse(piece, update)]
+    return [step, piece, _fuse(piece, innovation)]
 
 
 def _step(substep: ca.Function) -> ca.Function:
@@ -95,15 +95,14 @@ def _mx_inputs(f: ca.Function) -> list[ca.MX]:
     return [ca.MX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
 
 
-def _fuse(piece: ca.Function, update: ca.Function) -> ca.Function:
-    """piece, then update, as an MX Function calling both (their code is not repeated)."""
-    inputs = [ca.MX.sym(piece.name_in(i), piece.sparsity_in(i)) for i in range(piece.n_in())]
-    x, P, u, h, q, dt, p = inputs
-    z, var, mask = (ca.MX.sym(update.name_in(i), update.sparsity_in(i)) for i in (2, 3, 4))
+def _fuse(piece: ca.Function, innovation: ca.Function) -> ca.Function:
+    """piece, then the update by innovation's rows, as an MX Function calling both."""
+    x, P, u, h, q, dt, p = _mx_inputs(piece)
+    _, z, var, mask, _ = _mx_inputs(innovation)
     xn, Pn = piece(x, P, u, h, q, dt, p)
-    return ca.Function(
-        NAMES[2], [x, P, u, h, q, dt, z, var, mask, p], update(xn, Pn, z, var, mask, p)
-    )
+    nu, H, r = innovation(xn, z, var, mask, p)
+    updated = kalman_update.update(xn, Pn, nu, H, r)
+    return ca.Function(NAMES[2], [x, P, u, h, q, dt, z, var, mask, p], list(updated))
 
 
 def _jacobian(xn: ca.SX, x: ca.SX) -> ca.SX:

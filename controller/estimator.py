@@ -68,6 +68,7 @@ SLOT = {name: i for i, name in enumerate(READINGS)}  # a reading's entry in the 
 ROW = {"gnss": 0, "gamma": GNSS_ROWS, "phi": GNSS_ROWS + 1, "beta": GNSS_ROWS + 2}  # its first z
 MAX_STD = {"gnss": 100.0, "heading": 1.0, "gamma": 1.0, "phi": 1.0, "beta": 1.0}
 GNSS_NAMES = frozenset(("x", "y", "heading"))
+DEFAULT_ANGLE_STD = math.radians(0.1)  # an angle reading without its sigma
 
 
 def _positive(owner: str, value: object) -> float:
@@ -154,7 +155,6 @@ class Ekf:
         functions = library()
         self._piece = Buffered(functions.piece, fixed={4: self._q, 6: p})
         self._update = Buffered(functions.fuse, fixed={4: self._q, 9: p})
-        self._z, self._var = np.zeros(ROWS), np.ones(ROWS)  # one time stamp's readings
         self.x: np.ndarray | None = None  # None until initialised
         self.P = np.diag(np.concatenate([config.initial_std, initial]) ** 2)
         self.t = 0.0
@@ -271,46 +271,33 @@ class Ekf:
         once; rejected readings leave everything as it was."""
         if self.x is None:
             return
-        mask = np.zeros(len(READINGS))
+        z, var, mask = [0.0] * ROWS, [1.0] * ROWS, [0.0] * len(READINGS)
         for r in group:
-            self._place(r)
+            _place(r, z, var)
             mask[SLOT[r.sensor]] = 1.0
         prediction = self._last_piece(group[0].t)
+        accepted = group
         while True:
-            x_next, P_next, distance2 = self._update(*prediction, self._z, self._var, mask)
+            x_next, P_next, distance2 = self._update(*prediction, z, var, mask)
             if not self.config.gating:
                 break
-            failed = [
-                r
-                for r in group
-                if mask[SLOT[r.sensor]]
-                and distance2[SLOT[r.sensor]] > CHI2_999[DIMENSION[r.sensor]]
-            ]
+            d = distance2.tolist()
+            failed = [r for r in accepted if d[SLOT[r.sensor]] > CHI2_999[DIMENSION[r.sensor]]]
             if not failed:
                 break
             for r in failed:
                 self._reject(r, "outlier")
                 mask[SLOT[r.sensor]] = 0.0
-            if not mask.any():
+            accepted = [r for r in accepted if r not in failed]
+            if not accepted:
                 return
         nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
         x_next[D2] = min(max(x_next[D2], 0.5 * nominal), 2.0 * nominal)
         self.x, self.P = x_next, P_next
         self.t = max(self.t, group[0].t)
-        self.accepted += int(mask.sum())
+        self.accepted += len(accepted)
         if mask[SLOT["gnss"]]:
             self.last_position_t = group[0].t
-
-    def _place(self, r: Reading) -> None:
-        """r's values and variances into the update's z and var."""
-        row, v, std = ROW[r.sensor], r.values, r.std
-        if r.sensor == "gnss":
-            self._z[row : row + GNSS_ROWS] = v["x"], v["y"], v["heading"]
-            for k, name in enumerate(("x", "y", "heading")):
-                self._var[row + k] = max(std.get(name, 0.01), 1e-6) ** 2
-        else:
-            self._z[row] = v[r.sensor]
-            self._var[row] = max(std.get(r.sensor, math.radians(0.1)), 1e-6) ** 2
 
     @property
     def std(self) -> np.ndarray:
@@ -346,6 +333,18 @@ def _in_range(sensor: str, values: Mapping[str, float], std: Mapping[str, float]
     if len(values) != 1 or sensor not in values:
         return False
     return abs(values[sensor]) < ANGLE_LIMIT and 0 < std.get(sensor, 0.01) <= 1.0
+
+
+def _place(r: Reading, z: list[float], var: list[float]) -> None:
+    """r's values and variances into the update's z and var (kalman_update.ROWS)."""
+    row, v, std = ROW[r.sensor], r.values, r.std
+    if r.sensor == "gnss":
+        z[row : row + GNSS_ROWS] = v["x"], v["y"], v["heading"]
+        for k, name in enumerate(("x", "y", "heading")):
+            var[row + k] = max(std.get(name, 0.01), 1e-6) ** 2
+    else:
+        z[row] = v[r.sensor]
+        var[row] = max(std.get(r.sensor, DEFAULT_ANGLE_STD), 1e-6) ** 2
 
 
 def _same_time(batch: list[Reading]) -> list[list[Reading]]:

@@ -34,13 +34,10 @@ def antenna(x: ca.SX, p: ca.SX) -> ca.SX:
     return ca.vertcat(joint + ca.if_else(front, lever, -lever) * e(heading), heading)
 
 
-def update(
-    x: ca.SX, P: ca.SX, z: ca.SX, var: ca.SX, mask: ca.SX, p: ca.SX
-) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """(x+, P+ symmetrised, distance2) of the update of x, P by the readings z (ROWS, variances
-    var) that mask (one 0/1 per READINGS entry) says are there; distance2 per READINGS entry: the
-    squared Mahalanobis distance of that reading's innovation alone (the fix's 3 rows as one),
-    for the gate; 0 for a masked one."""
+def innovation(x: ca.SX, z: ca.SX, var: ca.SX, mask: ca.SX, p: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(nu, H, r) of the readings z (ROWS, variances var) that mask (one 0/1 per READINGS entry)
+    says are there: innovation, measurement Jacobian and noise variances; a masked reading's
+    rows are 0 in nu and H, and 1 in r."""
     h, H_gnss = _antenna_map()(x, p)
     states = list(ANGLE_STATES.values())
     heading = z[2] - h[2]
@@ -50,13 +47,20 @@ def update(
     unit = ca.DM.eye(NXA)
     H = ca.vertcat(H_gnss, *(unit[i, :] for i in states))
     m = ca.vertcat(mask[0], mask[0], mask[0], mask[1:])  # one per row
-    H, nu = ca.diag(m) @ H, m * nu
+    return m * nu, ca.diag(m) @ H, m * var + (1 - m)
+
+
+def update(x: ca.MX, P: ca.MX, nu: ca.MX, H: ca.MX, r: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
+    """(x+, P+ symmetrised, distance2) of the Kalman update by (nu, H, r) (innovation's
+    output); distance2 per READINGS entry: the squared Mahalanobis distance of that reading's
+    innovation alone (the fix's 3 rows as one), for the gate; 0 for a masked one. Dense matrix
+    algebra and an LDL' solve (S is symmetric positive definite): loops in the generated C."""
     PHt = P @ H.T
-    S = H @ PHt + ca.diag(m * var + (1 - m))
-    K = ca.solve(S, PHt.T).T
+    S = H @ PHt + ca.diag(r)
+    K = ca.solve(S, PHt.T, "ldl").T
     P_next = P - K @ PHt.T
     g = GNSS_ROWS
-    fix = ca.dot(nu[:g], ca.solve(S[:g, :g], nu[:g]))
+    fix = ca.dot(nu[:g], ca.solve(S[:g, :g], nu[:g], "ldl"))
     distance2 = ca.vertcat(fix, *(nu[j] ** 2 / S[j, j] for j in range(g, ROWS)))
     return x + K @ nu, 0.5 * (P_next + P_next.T), distance2
 
