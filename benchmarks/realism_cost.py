@@ -3,10 +3,11 @@
 Runs the paper-field-realistic profile in one process (sil.realistic_loop pieces) with the fast
 NMPC and times, per step, (a) the EKF's receive (checks, prediction, updates) plus the
 prediction to the instant the command takes effect, inside the loop, and (b) the fast solve.
-Then replays that run's readings and commands through the EKF + prediction twice, alternating
-step by step on the same inputs: today's implementation and the one before the buffered CasADi
-calls (controller/estimator.py and delay.py of commit OLD_COMMIT, loaded from git history for
-this measurement only), and a fixed numpy workload (the 12x12 algebra of one EKF step) as a
+Then replays that run's readings and commands through the EKF + prediction three times,
+alternating step by step on the same inputs: today's implementation (compiled to C), the one
+before it (CasADi's virtual machine through bound buffers, commit BEFORE_COMMIT) and the first
+one (one DM-converting CasADi call per piece, commit FIRST_COMMIT; both loaded from git history
+for this measurement only), and a fixed numpy workload (the 12x12 algebra of one EKF step) as a
 yardstick of the host's speed. Prints absolute medians, p95 and the ratios.
 Budget (issue 9): estimator + prediction <= 0.2 ms per step. Also times the fast solve with the
 speed feedforward only and as the robust controller runs it (feedforward + servo lags).
@@ -32,6 +33,7 @@ sys.path.insert(0, str(REPO))
 from contract.measurement import Reading  # noqa: E402
 from controller.config import NmpcConfig  # noqa: E402
 from controller.delay import CommandHistory, Predictor, predict  # noqa: E402
+from controller.ekf_library import library  # noqa: E402
 from controller.estimator import Ekf  # noqa: E402
 from controller.guidance import Guidance  # noqa: E402
 from controller.model import STATE_NAMES  # noqa: E402
@@ -45,7 +47,13 @@ from sil.realism import realistic  # noqa: E402
 from sil.sensors import SensorSuite  # noqa: E402
 
 IDLE_FAST_SOLVE_MS = 2.55  # NOTES.md: the fast solver's median on the paper field, idle host
-OLD_COMMIT = "fafba62"  # the EKF before the buffered calls (one DM-converting call per piece)
+BEFORE_COMMIT = "c300b20"  # the EKF before the C code: CasADi's VM through bound buffers
+FIRST_COMMIT = "fafba62"  # the EKF before the buffered calls (one DM-converting call per piece)
+# each commit's EKF modules, in import order
+OLD_MODULES = {
+    BEFORE_COMMIT: ("buffered", "delay", "kalman_update", "estimator"),
+    FIRST_COMMIT: ("delay", "estimator"),
+}
 Step = tuple[tuple[Reading, ...], int, float, np.ndarray]
 
 
@@ -87,22 +95,28 @@ def _run(nmpc: NmpcConfig, steps: int) -> TimedSensed:
     return sensed
 
 
-def _old_modules() -> tuple[types.ModuleType, types.ModuleType]:
-    """controller/delay.py and estimator.py as of OLD_COMMIT, as modules of their own."""
-    modules = []
-    for name in ("delay", "estimator"):
+def _old_modules(commit: str) -> dict[str, types.ModuleType]:
+    """The EKF's modules as of commit, as modules of their own (importing each other)."""
+    modules: dict[str, types.ModuleType] = {}
+    for name in OLD_MODULES[commit]:
         source = subprocess.run(
-            ["git", "-C", str(REPO), "show", f"{OLD_COMMIT}:controller/{name}.py"],
+            ["git", "-C", str(REPO), "show", f"{commit}:controller/{name}.py"],
             check=True,
             capture_output=True,
             text=True,
         ).stdout
-        source = source.replace("from controller.delay import", "from old_delay import")
-        module = types.ModuleType(f"old_{name}")
+        for other in modules:
+            source = source.replace(
+                f"from controller.{other} import", f"from old_{commit}_{other} import"
+            )
+            source = source.replace(
+                f"from controller import {other}", f"import old_{commit}_{other} as {other}"
+            )
+        module = types.ModuleType(f"old_{commit}_{name}")
         sys.modules[module.__name__] = module  # dataclasses look their module up
-        exec(compile(source, f"{OLD_COMMIT}:controller/{name}.py", "exec"), module.__dict__)
-        modules.append(module)
-    return modules[0], modules[1]
+        exec(compile(source, f"{commit}:controller/{name}.py", "exec"), module.__dict__)
+        modules[name] = module
+    return modules
 
 
 def _replayer(
@@ -141,13 +155,15 @@ def _numpy_workload() -> float:
 
 
 def _replay(steps: list[Step], sensing: SensingConfig) -> dict[str, np.ndarray]:
-    old_delay, old_estimator = _old_modules()
-    new = _replayer(Ekf, Predictor, CommandHistory, sensing)
-    old = _replayer(old_estimator.Ekf, old_delay.Predictor, old_delay.CommandHistory, sensing)
-    times: dict[str, list[float]] = {"new": [], "old": [], "numpy": []}
+    replayers = {"new": _replayer(Ekf, Predictor, CommandHistory, sensing)}
+    for key, commit in (("before", BEFORE_COMMIT), ("first", FIRST_COMMIT)):
+        old = _old_modules(commit)
+        delay, estimator = old["delay"], old["estimator"]
+        replayers[key] = _replayer(estimator.Ekf, delay.Predictor, delay.CommandHistory, sensing)
+    times: dict[str, list[float]] = {k: [] for k in (*replayers, "numpy")}
     for s in steps:
-        times["new"].append(new(s))
-        times["old"].append(old(s))
+        for key, replay in replayers.items():
+            times[key].append(replay(s))
         times["numpy"].append(_numpy_workload())
     return {k: np.array(v[5:]) for k, v in times.items()}
 
@@ -173,15 +189,19 @@ def main() -> None:
     for name, ms in (
         ("estimator + prediction, in the loop", est),
         ("estimator + prediction, replay", replay["new"]),
-        (f"estimator + prediction, replay, before ({OLD_COMMIT})", replay["old"]),
+        (f"estimator + prediction, replay, before ({BEFORE_COMMIT}, CasADi VM)", replay["before"]),
+        (f"estimator + prediction, replay, first ({FIRST_COMMIT})", replay["first"]),
         ("numpy yardstick (12x12 EKF algebra)", replay["numpy"]),
         ("fast NMPC solve, the paper's", solve),
         ("fast NMPC solve, speed feedforward", solve_ff),
         (f"fast NMPC solve, feedforward + lags {lagged.lags}", solve_lagged),
     ):
         _line(name, ms)
-    new, old = np.median(replay["new"]), np.median(replay["old"])
-    print(f"speed-up (median, replay) before / now: {old / new:.2f}x")
+    new = np.median(replay["new"])
+    before, first = np.median(replay["before"]), np.median(replay["first"])
+    print(f"speed-up (median, replay) before ({BEFORE_COMMIT}) / now: {before / new:.2f}x")
+    print(f"speed-up (median, replay) first ({FIRST_COMMIT}) / now: {first / new:.2f}x")
+    print(f"EKF library compiled to C: {library().compiled}")
     ratio = np.median(est) / np.median(solve)
     print(f"ratio (median) estimator+prediction in the loop / solve: {ratio:.3f}")
     yardstick = new / np.median(replay["numpy"])
