@@ -4,8 +4,9 @@
 - piece(x, P, u, h, q, dt, p) -> (x', J P J' + diag(q dt)): one RK4 piece and the covariance
   carried by its Jacobian J, plus the process noise of dt (the segment's duration after its last
   piece, 0 after the others);
-- fuse(x, P, u, h, q, dt, z, var, mask, p) -> (x+, P+, distance2): piece, then the Kalman update
-  by the readings mask selects and their gate distances (controller.kalman_update), one call.
+- fuse(x, P, q, p, [u, h, dt, z, var, mask]) -> (x+, P+, distance2): piece, then the Kalman
+  update by the readings mask selects and their gate distances (controller.kalman_update), in
+  one call.
 
 p is extended_model.parameters(...): one library serves every configuration. fuse calls piece's
 and the update's code (an MX composition), it does not repeat it: the C library stays small
@@ -38,6 +39,16 @@ class Library(NamedTuple):
 
 
 NAMES = ("ekf_step", "ekf_piece", "ekf_fuse")
+_ROWS, _READINGS = kalman_update.ROWS, len(kalman_update.READINGS)
+# fuse's last input w: (name, start, end) of each part
+FUSE_INPUTS = (
+    ("u", 0, NU),
+    ("h", NU, NU + 1),
+    ("dt", NU + 1, NU + 2),
+    ("z", NU + 2, NU + 2 + _ROWS),
+    ("var", NU + 2 + _ROWS, NU + 2 + 2 * _ROWS),
+    ("mask", NU + 2 + 2 * _ROWS, NU + 2 + 2 * _ROWS + _READINGS),
+)
 # The modules whose code shapes the generated source: their text keys the cached library (a
 # test checks the cached library against the source generated now).
 DEFINING_MODULES = (codegen, extended_model, kalman_update, model, sys.modules[__name__])
@@ -96,13 +107,15 @@ def _mx_inputs(f: ca.Function) -> list[ca.MX]:
 
 
 def _fuse(piece: ca.Function, innovation: ca.Function) -> ca.Function:
-    """piece, then the update by innovation's rows, as an MX Function calling both."""
-    x, P, u, h, q, dt, p = _mx_inputs(piece)
-    _, z, var, mask, _ = _mx_inputs(innovation)
+    """piece, then the update by innovation's rows, as an MX Function calling both. The inputs
+    that change with every call but x and P come as one vector (FUSE_INPUTS: one copy in)."""
+    x, P, _, _, q, _, p = _mx_inputs(piece)
+    w = ca.MX.sym("w", FUSE_INPUTS[-1][2])
+    u, h, dt, z, var, mask = (w[a:b] for _, a, b in FUSE_INPUTS)
     xn, Pn = piece(x, P, u, h, q, dt, p)
     nu, H, r = innovation(xn, z, var, mask, p)
     updated = kalman_update.update(xn, Pn, nu, H, r)
-    return ca.Function(NAMES[2], [x, P, u, h, q, dt, z, var, mask, p], list(updated))
+    return ca.Function(NAMES[2], [x, P, q, p, w], list(updated))
 
 
 def _jacobian(xn: ca.SX, x: ca.SX) -> ca.SX:

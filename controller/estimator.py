@@ -154,7 +154,7 @@ class Ekf:
         p = parameters(vehicle, self.predictor.lags, config.gnss_body, config.gnss_lever_arm)
         functions = library()
         self._piece = Buffered(functions.piece, fixed={4: self._q, 6: p})
-        self._update = Buffered(functions.fuse, fixed={4: self._q, 9: p})
+        self._update = Buffered(functions.fuse, fixed={2: self._q, 3: p})
         self.x: np.ndarray | None = None  # None until initialised
         self.P = np.diag(np.concatenate([config.initial_std, initial]) ** 2)
         self.t = 0.0
@@ -275,10 +275,11 @@ class Ekf:
         for r in group:
             _place(r, z, var)
             mask[SLOT[r.sensor]] = 1.0
-        prediction = self._last_piece(group[0].t)
+        x, P, u, h, dt = self._last_piece(group[0].t)
+        head = [*u.tolist(), h, dt, *z, *var]  # fuse's w (ekf_library.FUSE_INPUTS), but mask
         accepted = group
         while True:
-            x_next, P_next, distance2 = self._update(*prediction, z, var, mask)
+            x_next, P_next, distance2 = self._update(x, P, head + mask)
             if not self.config.gating:
                 break
             d = distance2.tolist()

@@ -12,6 +12,7 @@ configuration-specific expressions."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import casadi as ca
@@ -90,7 +91,7 @@ def extended(x: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
 
 def pieces(dt: float) -> list[float]:
     """Split dt so each RK4 call (RK4_SUBSTEPS substeps) spans at most 4 * MAX_SUBSTEP_S."""
-    n = max(1, int(np.ceil(dt / (RK4_SUBSTEPS * MAX_SUBSTEP_S) - 1e-9)))
+    n = max(1, math.ceil(dt / (RK4_SUBSTEPS * MAX_SUBSTEP_S) - 1e-9))
     return [dt / n] * n if dt > 0 else []
 
 
