@@ -8,7 +8,8 @@ alternating step by step on the same inputs: today's implementation (compiled to
 before it (CasADi's virtual machine through bound buffers, commit BEFORE_COMMIT) and the first
 one (one DM-converting CasADi call per piece, commit FIRST_COMMIT; both loaded from git history
 for this measurement only), and a fixed numpy workload (the 12x12 algebra of one EKF step) as a
-yardstick of the host's speed. Prints absolute medians, p95 and the ratios.
+yardstick of the host's speed; then today's alone, step after step (its caches warm: what the
+loop's cache misses cost). Prints absolute medians, p95 and the ratios.
 Budget (issue 9): estimator + prediction <= 0.2 ms per step. Also times the fast solve with the
 speed feedforward only and as the robust controller runs it (feedforward + servo lags).
 
@@ -165,6 +166,8 @@ def _replay(steps: list[Step], sensing: SensingConfig) -> dict[str, np.ndarray]:
         for key, replay in replayers.items():
             times[key].append(replay(s))
         times["numpy"].append(_numpy_workload())
+    alone = _replayer(Ekf, Predictor, CommandHistory, sensing)  # back to back: caches warm
+    times["alone"] = [alone(s) for s in steps]
     return {k: np.array(v[5:]) for k, v in times.items()}
 
 
@@ -189,6 +192,7 @@ def main() -> None:
     for name, ms in (
         ("estimator + prediction, in the loop", est),
         ("estimator + prediction, replay", replay["new"]),
+        ("estimator + prediction, replay alone (back to back)", replay["alone"]),
         (f"estimator + prediction, replay, before ({BEFORE_COMMIT}, CasADi VM)", replay["before"]),
         (f"estimator + prediction, replay, first ({FIRST_COMMIT})", replay["first"]),
         ("numpy yardstick (12x12 EKF algebra)", replay["numpy"]),
