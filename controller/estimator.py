@@ -260,8 +260,9 @@ class Ekf:
         for i, (duration, u) in enumerate(segments):
             steps = pieces(duration)
             for j, h in enumerate(steps):
-                dt = duration if j == len(steps) - 1 else 0.0  # the noise once per segment
-                if i == len(segments) - 1 and dt:
+                segment_end = j == len(steps) - 1
+                dt = duration if segment_end else 0.0  # the process noise once per segment
+                if segment_end and i == len(segments) - 1:
                     return x, P, u, h, dt
                 x, P = self._piece(x, P, u, h, dt)
         return x, P, np.zeros(NU), 0.0, 0.0
