@@ -66,19 +66,38 @@ def key() -> str:
 
 def symbolic() -> list[ca.Function]:
     """step, piece and fuse as CasADi Functions: MX compositions calling small SX Functions (one
-    RK4 substep, with or without its Jacobian; the update), so the code of each is there once."""
-    x, _P = ca.SX.sym("x", NXA), ca.SX.sym("P", NXA, NXA)
+    RK4 substep, with or without its Jacobian; the innovations), the products and the update as
+    sparse or dense loops, so the code of each is there once."""
+    x = ca.SX.sym("x", NXA)
     u, s, p = ca.SX.sym("u", NU), ca.SX.sym("s"), ca.SX.sym("p", NP)
     rows, readings = kalman_update.ROWS, len(kalman_update.READINGS)
     z, var, mask = ca.SX.sym("z", rows), ca.SX.sym("var", rows), ca.SX.sym("mask", readings)
     xs = rk4_substep(x, u, s, p)
     substep = _function("ekf_substep", [x, u, s, p], [xs])
-    substep_jacobian = _function("ekf_substep_jacobian", [x, u, s, p], [xs, _jacobian(xs, x)])
     innovation = _function(
-        "ekf_innovation", [x, z, var, mask, p], kalman_update.innovation(x, z, var, mask, p)
+        "ekf_innovation",
+        [x, z, var, mask, p],
+        list(kalman_update.innovation(x, z, var, mask, p)),
+        dense=(True, False, True),  # H keeps its zeros: the update's products skip them
     )
-    step, piece = _step(substep), _piece(substep_jacobian)
+    step, piece = _step(substep), _piece(_substep_chain(x, u, s, p, xs))
     return [step, piece, _fuse(piece, innovation)]
+
+
+def _substep_chain(x: ca.SX, u: ca.SX, s: ca.SX, p: ca.SX, xs: ca.SX) -> ca.Function:
+    """(x, u, s, p, M) -> (x after one substep, Phi M), Phi the substep's Jacobian. M and Phi M
+    have the Jacobian's sparsity: a substep already couples every state a whole piece couples
+    (checked), so the chained product stays in it and costs its nonzeros only."""
+    Phi = _jacobian(xs, x)
+    M = ca.SX.sym("M", Phi.sparsity())
+    chained = Phi @ M
+    assert chained.sparsity().is_subset(Phi.sparsity()), "a substep's coupling is not closed"
+    return _function(
+        "ekf_substep_chain",
+        [x, u, s, p, M],
+        [xs, ca.project(chained, Phi.sparsity())],
+        dense=(True, False),
+    )
 
 
 def _step(substep: ca.Function) -> ca.Function:
@@ -89,15 +108,18 @@ def _step(substep: ca.Function) -> ca.Function:
     return ca.Function(NAMES[0], [x, u, h, p], [xk])
 
 
-def _piece(substep_jacobian: ca.Function) -> ca.Function:
-    """One RK4 piece (RK4_SUBSTEPS substeps over h) and the covariance its chained Jacobians carry,
-    plus the process noise of dt."""
-    x, u, h, p = _mx_inputs(substep_jacobian)
+def _piece(chain: ca.Function) -> ca.Function:
+    """One RK4 piece (RK4_SUBSTEPS substeps over h) and the covariance its chained Jacobian J
+    carries, plus the process noise of dt (J sparse: the products cost its nonzeros)."""
+    x, u, h, p, _ = _mx_inputs(chain)
     P, q, dt = ca.MX.sym("P", NXA, NXA), ca.MX.sym("q", NXA), ca.MX.sym("dt")
-    xk, J = x, None
+    sparsity = chain.sparsity_in(4)
+    identity = ca.DM(sparsity, 0.0)
+    for i in range(NXA):
+        identity[i, i] = 1.0
+    xk, J = x, ca.MX(identity)
     for _ in range(RK4_SUBSTEPS):
-        xk, Jk = substep_jacobian(xk, u, h / RK4_SUBSTEPS, p)
-        J = Jk if J is None else Jk @ J
+        xk, J = chain(xk, u, h / RK4_SUBSTEPS, p, J)
     Pn = J @ P @ J.T + ca.diag(q * dt)
     return ca.Function(NAMES[1], [x, P, u, h, q, dt, p], [xk, ca.densify(Pn)])
 
@@ -150,10 +172,14 @@ def _row_nonzeros(sparsity: ca.Sparsity, row: int) -> list[int]:
     return [k for k, r in enumerate(sparsity.row()) if r == row]
 
 
-def _function(name: str, inputs: list[ca.SX], outputs: list[ca.SX]) -> ca.Function:
-    # dense outputs: the buffers (controller.buffered) are plain arrays; cse: shared
-    # subexpressions evaluated once
-    return ca.Function(name, inputs, [ca.densify(o) for o in outputs], {"cse": True})
+def _function(
+    name: str, inputs: list[ca.SX], outputs: list[ca.SX], dense: tuple[bool, ...] | None = None
+) -> ca.Function:
+    """An SX Function, its outputs densified where `dense` says (all by default: the buffers of
+    controller.buffered are plain arrays); cse: shared subexpressions evaluated once."""
+    dense = dense or (True,) * len(outputs)
+    outputs = [ca.densify(o) if d else o for o, d in zip(outputs, dense, strict=True)]
+    return ca.Function(name, inputs, outputs, {"cse": True})
 
 
 if __name__ == "__main__":
