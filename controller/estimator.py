@@ -20,14 +20,12 @@ import itertools
 import logging
 import math
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from contract.measurement import Reading
-from controller import kalman_update
 from controller.buffered import Buffered
 from controller.delay import (
     D2,
@@ -38,9 +36,12 @@ from controller.delay import (
     Lags,
     Predictor,
     extended,
+    parameters,
     pieces,
 )
-from controller.model import ACTUATED_STATE_NAMES, VehicleParams
+from controller.ekf_library import library
+from controller.kalman_update import ANGLE_STATES, GNSS_ROWS, READINGS, ROWS
+from controller.model import ACTUATED_STATE_NAMES, NU, VehicleParams
 
 log = logging.getLogger("tractor_sil.estimator")
 
@@ -61,7 +62,13 @@ POSITION_LIMIT = 1e5
 ANGLE_LIMIT = math.pi / 2
 HEADING_LIMIT = math.pi + 1e-9  # headings arrive wrapped
 STATE_INDEX = {name: ACTUATED_STATE_NAMES.index(name) for name in ("gamma", "phi", "beta")}
+assert all(ANGLE_STATES[name] == i for name, i in STATE_INDEX.items())
+DIMENSION = {"gnss": GNSS_ROWS, "gamma": 1, "phi": 1, "beta": 1}  # rows of each reading
+SLOT = {name: i for i, name in enumerate(READINGS)}  # a reading's entry in the update's mask
+ROW = {"gnss": 0, "gamma": GNSS_ROWS, "phi": GNSS_ROWS + 1, "beta": GNSS_ROWS + 2}  # its first z
 MAX_STD = {"gnss": 100.0, "heading": 1.0, "gamma": 1.0, "phi": 1.0, "beta": 1.0}
+GNSS_NAMES = frozenset(("x", "y", "heading"))
+DEFAULT_ANGLE_STD = math.radians(0.1)  # an angle reading without its sigma
 
 
 def _positive(owner: str, value: object) -> float:
@@ -131,21 +138,6 @@ class EstimatorConfig:
             raise ValueError("estimator.gating must be true or false")
 
 
-def _antenna(p: VehicleParams, body: str, lever: float) -> ca.Function:
-    """[x, y, heading] of the antenna as a function of the state, with its Jacobian."""
-    x = ca.SX.sym("x", NXA)
-    theta_r, gamma, beta = x[2], x[3], x[4]
-
-    def e(a: ca.SX) -> ca.SX:
-        return ca.vertcat(ca.cos(a), ca.sin(a))
-
-    joint = x[0:2] + x[D2] * e(theta_r - beta) + (p.d1 + p.L_r) * e(theta_r)
-    heading = theta_r + gamma if body == "front" else theta_r
-    pos = joint + lever * e(heading) if body == "front" else joint - lever * e(heading)
-    h = ca.vertcat(pos, heading)
-    return ca.Function("antenna", [x], [h, ca.jacobian(h, x)])
-
-
 class Ekf:
     def __init__(
         self,
@@ -156,18 +148,15 @@ class Ekf:
     ) -> None:
         self.config, self.vehicle, self.history = config, vehicle, history
         self.predictor = predictor or Predictor(vehicle, config.lags)
-        antenna = _antenna(vehicle, config.gnss_body, config.gnss_lever_arm)
-        self._antenna = Buffered(antenna)
-        x, u, dt, xn = self.predictor.symbolic
-        h, H = antenna(xn)
-        # one call per RK4 piece: the step, its Jacobian and the antenna map at the step's end
-        propagate = ca.Function("propagate", [x, u, dt], [xn, ca.jacobian(xn, x), h, H])
-        self._propagate = Buffered(propagate)
         initial, process = _model_error_stds(config)
         self._q = np.concatenate([config.process_std, process]) ** 2
+        # the compiled prediction and update (controller.ekf_library), this configuration bound
+        p = parameters(vehicle, self.predictor.lags, config.gnss_body, config.gnss_lever_arm)
+        functions = library()
+        self._piece = Buffered(functions.piece, fixed={4: self._q, 6: p})
+        self._update = Buffered(functions.fuse, fixed={2: self._q, 3: p})
         self.x: np.ndarray | None = None  # None until initialised
         self.P = np.diag(np.concatenate([config.initial_std, initial]) ** 2)
-        self._no_gnss = np.zeros((kalman_update.GNSS_ROWS, NXA))  # no fix in an update
         self.t = 0.0
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
@@ -219,23 +208,24 @@ class Ekf:
             self._fuse(group)
 
     def _check(self, r: Reading, now: float) -> str | None:
-        if r.sensor not in ("gnss", "gamma", "phi", "beta"):
+        sensor, values, std, t = r.sensor, r.values, r.std, r.t
+        if sensor not in SLOT:
             return "unknown_sensor"
-        if r.sensor == "gnss" and r.quality == "none":
+        if sensor == "gnss" and r.quality == "none":
             return "no_fix"
-        values = [*r.values.values(), *r.std.values()]
-        if not all(math.isfinite(v) for v in values):
+        finite = math.isfinite
+        if not (all(map(finite, values.values())) and all(map(finite, std.values()))):
             return "non_finite"
-        if not _in_range(r):
+        if not _in_range(sensor, values, std):
             return "out_of_range"
-        if r.t > now + 1e-6:
+        if t > now + 1e-6:
             return "future"
-        last = self._last_t.get(r.sensor)
-        if last is not None and r.t == last:
+        last = self._last_t.get(sensor)
+        if last is not None and t == last:
             return "duplicate"
-        if (last is not None and r.t < last) or (self.x is not None and r.t < self.t - 1e-9):
+        if (last is not None and t < last) or (self.x is not None and t < self.t - 1e-9):
             return "out_of_order"
-        if now - r.t > self.config.max_age_s + 1e-9:
+        if now - t > self.config.max_age_s + 1e-9:
             return "stale"
         return None
 
@@ -253,65 +243,63 @@ class Ekf:
 
     # -- EKF --------------------------------------------------------------------------------
     def predict_to(self, t: float) -> None:
-        self.x, self.P, _ = self._predicted(t)
+        x, P, u, h, dt = self._last_piece(t)
+        if h > 0:
+            x, P = self._piece(x, P, u, h, dt)
+        self.x, self.P = x, P
         self.t = max(self.t, t)
 
-    def _predicted(self, t: float) -> tuple[np.ndarray, np.ndarray, list[np.ndarray] | None]:
-        """x, P at t under the commands in force since the estimate's time stamp, and the
-        antenna's [h, H] there (None: no prediction, t is the estimate's own time)."""
+    def _last_piece(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+        """The prediction to t under the commands in force since the estimate's time stamp, but
+        its last RK4 piece: (x, P, u, h, dt) for piece or fuse (dt: the process noise's time,
+        the segment's duration at its last piece). h = 0 when t is the estimate's own time:
+        then piece and fuse leave x and P as they are."""
         assert self.x is not None
-        x, P, antenna = self.x, self.P, None
-        for dt, u in self.history.segments(self.t, t):
-            A: np.ndarray | None = None
-            for h in pieces(dt):
-                x, J, *antenna = self._propagate(x, u, h)
-                A = J if A is None else J @ A
-            if A is not None:
-                P = A @ P @ A.T + np.diag(self._q * dt)
-        return x, P, antenna
+        x, P = self.x, self.P
+        segments = self.history.segments(self.t, t)
+        for i, (duration, u) in enumerate(segments):
+            steps = pieces(duration)
+            for j, h in enumerate(steps):
+                segment_end = j == len(steps) - 1
+                dt = duration if segment_end else 0.0  # the process noise once per segment
+                if segment_end and i == len(segments) - 1:
+                    return x, P, u, h, dt
+                x, P = self._piece(x, P, u, h, dt)
+        return x, P, np.zeros(NU), 0.0, 0.0
 
     def _fuse(self, group: list[Reading]) -> None:
         """Predict to the readings' time, gate each one alone, update with the accepted ones at
         once; rejected readings leave everything as it was."""
         if self.x is None:
             return
-        x, P, antenna = self._predicted(group[0].t)
-        rows = [_Rows.of(r, x, antenna or self._antenna) for r in group]
-        rows.sort(key=lambda row: row.state >= 0)  # the fix first (kalman_update.update)
-        while rows:
-            x_next, P_next, distance2 = self._update(x, P, rows)
-            failed = [
-                row
-                for row, d in zip(rows, distance2, strict=True)
-                if self.config.gating and d > CHI2_999[len(row.nu)]
-            ]
+        z, var, mask = [0.0] * ROWS, [1.0] * ROWS, [0.0] * len(READINGS)
+        for r in group:
+            _place(r, z, var)
+            mask[SLOT[r.sensor]] = 1.0
+        x, P, u, h, dt = self._last_piece(group[0].t)
+        head = [*u.tolist(), h, dt, *z, *var]  # fuse's w (ekf_library.FUSE_INPUTS), but mask
+        accepted = group
+        while True:
+            x_next, P_next, distance2 = self._update(x, P, head + mask)
+            if not self.config.gating:
+                break
+            d = distance2.tolist()
+            failed = [r for r in accepted if d[SLOT[r.sensor]] > CHI2_999[DIMENSION[r.sensor]]]
             if not failed:
                 break
-            for row in failed:
-                self._reject(row.reading, "outlier")
-            rows = [row for row in rows if row not in failed]
-        if not rows:
-            return
+            for r in failed:
+                self._reject(r, "outlier")
+                mask[SLOT[r.sensor]] = 0.0
+            accepted = [r for r in accepted if r not in failed]
+            if not accepted:
+                return
         nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
         x_next[D2] = min(max(x_next[D2], 0.5 * nominal), 2.0 * nominal)
         self.x, self.P = x_next, P_next
         self.t = max(self.t, group[0].t)
-        self.accepted += len(rows)
-        if rows[0].state < 0:
+        self.accepted += len(accepted)
+        if mask[SLOT["gnss"]]:
             self.last_position_t = group[0].t
-
-    def _update(
-        self, x: np.ndarray, P: np.ndarray, rows: list[_Rows]
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """x+, P+ by all of rows (the fix first) and each one's squared Mahalanobis distance."""
-        gnss = rows[0].state < 0
-        angles = rows[1:] if gnss else rows
-        update = kalman_update.update(gnss, tuple(row.state for row in angles))
-        H_gnss = rows[0].H if gnss else self._no_gnss
-        nu = [v for row in rows for v in row.nu]
-        var = [v for row in rows for v in row.var]
-        x_next, P_next, distance2 = update(x, P, H_gnss, nu, var)
-        return x_next, P_next, distance2
 
     @property
     def std(self) -> np.ndarray:
@@ -331,19 +319,34 @@ def _model_error_stds(c: EstimatorConfig) -> tuple[np.ndarray, np.ndarray]:
     return initial, process
 
 
-def _in_range(r: Reading) -> bool:
-    if r.sensor == "gnss":
-        names = set(r.values)
-        if names != {"x", "y", "heading"}:
+def _in_range(sensor: str, values: Mapping[str, float], std: Mapping[str, float]) -> bool:
+    if sensor == "gnss":
+        if values.keys() != GNSS_NAMES:
             return False
-        pos_ok = abs(r.values["x"]) <= POSITION_LIMIT and abs(r.values["y"]) <= POSITION_LIMIT
-        std_ok = all(0 < r.std.get(k, 0.01) <= MAX_STD["gnss"] for k in ("x", "y")) and (
-            0 < r.std.get("heading", 0.01) <= MAX_STD["heading"]
+        position, sigma = POSITION_LIMIT, MAX_STD["gnss"]
+        return (
+            abs(values["x"]) <= position
+            and abs(values["y"]) <= position
+            and abs(values["heading"]) <= HEADING_LIMIT
+            and 0 < std.get("x", 0.01) <= sigma
+            and 0 < std.get("y", 0.01) <= sigma
+            and 0 < std.get("heading", 0.01) <= MAX_STD["heading"]
         )
-        return pos_ok and abs(r.values["heading"]) <= HEADING_LIMIT and std_ok
-    if set(r.values) != {r.sensor}:
+    if len(values) != 1 or sensor not in values:
         return False
-    return abs(r.values[r.sensor]) < ANGLE_LIMIT and 0 < r.std.get(r.sensor, 0.01) <= 1.0
+    return abs(values[sensor]) < ANGLE_LIMIT and 0 < std.get(sensor, 0.01) <= 1.0
+
+
+def _place(r: Reading, z: list[float], var: list[float]) -> None:
+    """r's values and variances into the update's z and var (kalman_update.ROWS)."""
+    row, v, std = ROW[r.sensor], r.values, r.std
+    if r.sensor == "gnss":
+        z[row : row + GNSS_ROWS] = v["x"], v["y"], v["heading"]
+        for k, name in enumerate(("x", "y", "heading")):
+            var[row + k] = max(std.get(name, 0.01), 1e-6) ** 2
+    else:
+        z[row] = v[r.sensor]
+        var[row] = max(std.get(r.sensor, DEFAULT_ANGLE_STD), 1e-6) ** 2
 
 
 def _same_time(batch: list[Reading]) -> list[list[Reading]]:
@@ -355,36 +358,3 @@ def _same_time(batch: list[Reading]) -> list[list[Reading]]:
         else:
             groups.append([r])
     return groups
-
-
-@dataclass(frozen=True, eq=False)
-class _Rows:
-    """One reading's rows in an update: its innovation, variances and, for a GNSS fix (state
-    -1), the antenna's Jacobian; a directly measured state's index otherwise (a unit row)."""
-
-    reading: Reading
-    state: int
-    nu: list[float]
-    var: list[float]
-    H: np.ndarray | None = None
-
-    @classmethod
-    def of(
-        cls, r: Reading, x: np.ndarray, antenna: list[np.ndarray] | Callable[..., list[np.ndarray]]
-    ) -> _Rows:
-        if r.sensor == "gnss":
-            h, H = antenna if isinstance(antenna, list) else antenna(x)
-            nu, var = _gnss_innovation(r, h)
-            return cls(r, -1, nu, var, H)
-        i = STATE_INDEX[r.sensor]
-        var = max(r.std.get(r.sensor, math.radians(0.1)), 1e-6) ** 2
-        return cls(r, i, [r.values[r.sensor] - float(x[i])], [var])
-
-
-def _gnss_innovation(r: Reading, h: np.ndarray) -> tuple[list[float], list[float]]:
-    """The fix's innovation against the antenna's predicted [x, y, heading] and its variances."""
-    v = r.values
-    innovation = [v["x"] - float(h[0]), v["y"] - float(h[1]), v["heading"] - float(h[2])]
-    innovation[2] = (innovation[2] + math.pi) % (2 * math.pi) - math.pi  # headings arrive wrapped
-    var = [max(r.std.get(k, 0.01), 1e-6) ** 2 for k in ("x", "y", "heading")]
-    return innovation, var
