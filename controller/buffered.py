@@ -40,6 +40,20 @@ class Buffered:
             self._buffer.set_res(i, memoryview(r))
         self._slots = slots  # the buffer holds pointers into these
 
+    @property
+    def inputs(self) -> list[np.ndarray]:
+        """The unfixed inputs' buffers, to fill in place before evaluate()."""
+        return self._inputs
+
+    @property
+    def outputs(self) -> list[np.ndarray]:
+        """The outputs' buffers after evaluate() (overwritten by the next evaluation)."""
+        return self._outputs
+
+    def evaluate(self) -> None:
+        """f on the inputs' buffers as they are, into the outputs' buffers."""
+        self._evaluate()
+
     def __call__(self, *args: np.ndarray | float) -> list[np.ndarray]:
         for view, value in zip(self._inputs, args, strict=True):
             view[...] = value

@@ -58,9 +58,18 @@ class Predictor:
         self._step = Buffered(library().step, fixed={3: self.parameters})
 
     def step(self, x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-        for h in pieces(dt):
-            (x,) = self._step(x, u, h)
-        return x
+        steps = pieces(dt)
+        if not steps:
+            return x
+        x_in, u_in, h_in = self._step.inputs
+        (x_out,) = self._step.outputs
+        x_in[...], u_in[...] = x, u
+        for i, h in enumerate(steps):
+            if i:
+                x_in[...] = x_out  # the next piece starts where this one ended
+            h_in[0] = h
+            self._step.evaluate()
+        return x_out.copy()
 
 
 class CommandHistory:
@@ -100,8 +109,8 @@ class CommandHistory:
             return []
         lo = bisect.bisect_right(self._t, t0 + 1e-9)  # the changes strictly inside (t0, t1)
         hi = bisect.bisect_left(self._t, t1 - 1e-9, lo)
-        if lo == hi:  # one input throughout (the loop's usual case)
-            return [(t1 - t0, self.at(t0))]
+        if lo == hi:  # one input throughout (the loop's usual case); at(t0) is the one before lo
+            return [(t1 - t0, self._u[lo - 1] if lo else np.zeros(NU))]
         edges = [t0, *self._t[lo:hi], t1]
         return [(b - a, self.at(a)) for a, b in itertools.pairwise(edges)]
 

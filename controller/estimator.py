@@ -39,7 +39,7 @@ from controller.delay import (
     parameters,
     pieces,
 )
-from controller.ekf_library import library
+from controller.ekf_library import FUSE_INPUTS, library
 from controller.kalman_update import ANGLE_STATES, GNSS_ROWS, READINGS, ROWS
 from controller.model import ACTUATED_STATE_NAMES, NU, VehicleParams
 
@@ -66,6 +66,11 @@ assert all(ANGLE_STATES[name] == i for name, i in STATE_INDEX.items())
 DIMENSION = {"gnss": GNSS_ROWS, "gamma": 1, "phi": 1, "beta": 1}  # rows of each reading
 SLOT = {name: i for i, name in enumerate(READINGS)}  # a reading's entry in the update's mask
 ROW = {"gnss": 0, "gamma": GNSS_ROWS, "phi": GNSS_ROWS + 1, "beta": GNSS_ROWS + 2}  # its first z
+# fuse's w after [u, h, dt]: z, var and mask, in FUSE_INPUTS's layout; no reading there yet
+_W = {name: start for name, start, _ in FUSE_INPUTS}
+Z, VAR, MASK = _W["z"], _W["var"], _W["mask"]
+EMPTY_READINGS = (0.0,) * ROWS + (1.0,) * ROWS + (0.0,) * len(READINGS)
+assert Z == NU + 2 and VAR == Z + ROWS and MASK == VAR + ROWS == FUSE_INPUTS[-1][2] - len(READINGS)
 MAX_STD = {"gnss": 100.0, "heading": 1.0, "gamma": 1.0, "phi": 1.0, "beta": 1.0}
 GNSS_NAMES = frozenset(("x", "y", "heading"))
 DEFAULT_ANGLE_STD = math.radians(0.1)  # an angle reading without its sigma
@@ -191,21 +196,31 @@ class Ekf:
     def receive(self, readings: tuple[Reading, ...], now: float) -> None:
         """Check each reading on arrival; fuse the held ones that are due, in time order (readings
         with the same time stamp in one update)."""
-        for r in readings:
-            reason = self._check(r, now)
-            if reason is not None:
-                self._reject(r, reason)
-                continue
-            self._last_t[r.sensor] = r.t
-            heapq.heappush(self._pending, (r.t, next(self._order), r))
+        valid = [r for r in readings if self._accepted(r, now)]
         due = now - self.config.fusion_delay_s + 1e-9
-        batch: list[Reading] = []
-        while self._pending and self._pending[0][0] <= due:
-            batch.append(heapq.heappop(self._pending)[2])
+        if not self._pending and all(r.t <= due for r in valid):
+            # nothing held and all due (always so without a fusion delay): the hold queue would
+            # hand them back at once, in the same order (time, then arrival: a stable sort)
+            batch = valid if _in_time_order(valid) else sorted(valid, key=_time_stamp)
+        else:
+            for r in valid:
+                heapq.heappush(self._pending, (r.t, next(self._order), r))
+            batch = []
+            while self._pending and self._pending[0][0] <= due:
+                batch.append(heapq.heappop(self._pending)[2])
         if self.x is None:
             self._try_initialise(batch)
         for group in _same_time(batch):
             self._fuse(group)
+
+    def _accepted(self, r: Reading, now: float) -> bool:
+        """r passes the checks (its time stamp is then its sensor's newest); else rejected."""
+        reason = self._check(r, now)
+        if reason is not None:
+            self._reject(r, reason)
+            return False
+        self._last_t[r.sensor] = r.t
+        return True
 
     def _check(self, r: Reading, now: float) -> str | None:
         sensor, values, std, t = r.sensor, r.values, r.std, r.t
@@ -272,15 +287,18 @@ class Ekf:
         once; rejected readings leave everything as it was."""
         if self.x is None:
             return
-        z, var, mask = [0.0] * ROWS, [1.0] * ROWS, [0.0] * len(READINGS)
+        t = group[0].t
+        x, P, u, h, dt = self._last_piece(t)
+        w = [*u.tolist(), h, dt, *EMPTY_READINGS]  # fuse's w (ekf_library.FUSE_INPUTS)
         for r in group:
-            _place(r, z, var)
-            mask[SLOT[r.sensor]] = 1.0
-        x, P, u, h, dt = self._last_piece(group[0].t)
-        head = [*u.tolist(), h, dt, *z, *var]  # fuse's w (ekf_library.FUSE_INPUTS), but mask
+            _place(r, w)
         accepted = group
+        x_in, P_in, w_in = self._update.inputs
+        x_out, P_out, distance2 = self._update.outputs
+        x_in[...], P_in[...] = x, P
         while True:
-            x_next, P_next, distance2 = self._update(x, P, head + mask)
+            w_in[...] = w
+            self._update.evaluate()
             if not self.config.gating:
                 break
             d = distance2.tolist()
@@ -289,17 +307,18 @@ class Ekf:
                 break
             for r in failed:
                 self._reject(r, "outlier")
-                mask[SLOT[r.sensor]] = 0.0
+                w[MASK + SLOT[r.sensor]] = 0.0
             accepted = [r for r in accepted if r not in failed]
             if not accepted:
                 return
+        x_next, P_next = x_out.copy(), P_out.copy(order="K")
         nominal = self.vehicle.d2  # a trailer is not half or twice as long as on its drawing
         x_next[D2] = min(max(x_next[D2], 0.5 * nominal), 2.0 * nominal)
         self.x, self.P = x_next, P_next
-        self.t = max(self.t, group[0].t)
+        self.t = max(self.t, t)
         self.accepted += len(accepted)
-        if mask[SLOT["gnss"]]:
-            self.last_position_t = group[0].t
+        if w[MASK + SLOT["gnss"]]:
+            self.last_position_t = t
 
     @property
     def std(self) -> np.ndarray:
@@ -337,16 +356,30 @@ def _in_range(sensor: str, values: Mapping[str, float], std: Mapping[str, float]
     return abs(values[sensor]) < ANGLE_LIMIT and 0 < std.get(sensor, 0.01) <= 1.0
 
 
-def _place(r: Reading, z: list[float], var: list[float]) -> None:
-    """r's values and variances into the update's z and var (kalman_update.ROWS)."""
-    row, v, std = ROW[r.sensor], r.values, r.std
-    if r.sensor == "gnss":
-        z[row : row + GNSS_ROWS] = v["x"], v["y"], v["heading"]
-        for k, name in enumerate(("x", "y", "heading")):
-            var[row + k] = max(std.get(name, 0.01), 1e-6) ** 2
+def _place(r: Reading, w: list[float]) -> None:
+    """r's values, variances and mask entry into fuse's w (ekf_library.FUSE_INPUTS)."""
+    sensor, v, std = r.sensor, r.values, r.std
+    row = ROW[sensor]
+    if sensor == "gnss":
+        w[Z + row : Z + row + GNSS_ROWS] = v["x"], v["y"], v["heading"]
+        get = std.get
+        w[VAR + row : VAR + row + GNSS_ROWS] = (
+            max(get("x", 0.01), 1e-6) ** 2,
+            max(get("y", 0.01), 1e-6) ** 2,
+            max(get("heading", 0.01), 1e-6) ** 2,
+        )
     else:
-        z[row] = v[r.sensor]
-        var[row] = max(std.get(r.sensor, DEFAULT_ANGLE_STD), 1e-6) ** 2
+        w[Z + row] = v[sensor]
+        w[VAR + row] = max(std.get(sensor, DEFAULT_ANGLE_STD), 1e-6) ** 2
+    w[MASK + SLOT[sensor]] = 1.0
+
+
+def _time_stamp(r: Reading) -> float:
+    return r.t
+
+
+def _in_time_order(readings: list[Reading]) -> bool:
+    return all(a.t <= b.t for a, b in itertools.pairwise(readings))
 
 
 def _same_time(batch: list[Reading]) -> list[list[Reading]]:
