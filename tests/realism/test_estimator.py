@@ -117,6 +117,22 @@ def test_a_good_reading_after_bad_ones_is_still_fused() -> None:
     assert ekf.rejected.total() == 1 and ekf.t == pytest.approx(1.0)
 
 
+def test_readings_out_of_time_order_in_one_message_are_fused_in_time_order() -> None:
+    """Without a fusion delay nothing is held, but one message's readings are still fused in
+    time order (as the hold queue hands them out): the same estimate as in order."""
+    vague = {"x": 5.0, "y": 5.0, "heading": 0.5}  # consistent with any nearby truth
+    late_gnss = Reading("gnss", 1.0, {"x": 6.0, "y": 0.0, "heading": 0.0}, vague)
+    early_gamma = Reading("gamma", 0.95, {"gamma": 0.0}, {"gamma": 0.5})
+    in_order, reversed_order = _ready_ekf(), _ready_ekf()
+    in_order.receive((early_gamma, late_gnss), 1.0)
+    reversed_order.receive((late_gnss, early_gamma), 1.0)
+    assert reversed_order.rejected.total() == in_order.rejected.total() == 0
+    assert reversed_order.accepted == in_order.accepted
+    assert reversed_order.t == in_order.t == 1.0
+    np.testing.assert_array_equal(reversed_order.x, in_order.x)
+    np.testing.assert_array_equal(reversed_order.P, in_order.P)
+
+
 def test_fusion_delay_takes_readings_of_slower_sensors_in_time_order() -> None:
     ekf = Ekf(EstimatorConfig(fusion_delay_s=0.2), VehicleParams(), CommandHistory())
     _drive(ekf, _suite(True), 10)
