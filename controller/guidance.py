@@ -124,7 +124,6 @@ class Guidance:
         self._field_path = self.path
         self.solver = solver if solver is not None else make_solver(config)
         self._du_max = ocp_arrays(config).du_max[:NU]
-        self._drift_warned = False
         self.reset()
 
     def reset(self) -> None:
@@ -157,9 +156,10 @@ class Guidance:
         """Command for step t from the plant's trailer-aware state [x_t, y_t, theta_r, gamma, beta, phi].
 
         u_applied: the command actually in force (default: our own last command), for Δu₀.
-        drift: an estimated world-frame slide of the whole vehicle (m/s, e.g. a side slope; time
-        formulation). The kinematics are translation-invariant, so the slid trajectory is the
-        model's plus drift·t: tracking the window shifted by -drift·t is exact, offset-free.
+        drift: an estimated world-frame slide of the whole vehicle (m/s, e.g. a side slope). The
+        kinematics are translation-invariant, so the slid trajectory is the model's plus drift·t:
+        tracking the window shifted by -drift·t is exact, offset-free. Both formulations: node i
+        is i·Ts ahead, whether its reference is a time sample or a path point at progress s̄_i.
         servos: [gamma_cmd, phi_cmd, v_act] of a lagged NMPC model (config.lags), e.g. an
         estimator's; None: the servos settled (the angles as measured, the last speed command).
         """
@@ -191,10 +191,7 @@ class Guidance:
             z[2] += 2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))  # path's branch
             result = self._solve(np.concatenate([z, lag]), window, self.u_last.copy())
         else:
-            if slide is not None and np.any(slide != 0.0) and not self._drift_warned:
-                self._drift_warned = True  # said once: the path window is not shifted (yet)
-                log.warning("guidance: drift compensation applies to the time formulation only")
-            result = self._solve_on_path(z, lag)
+            result = self._solve_on_path(z, lag, slide)
         if result.ok:
             return self._accept(int(t), result)
         return self._fail(int(t), result)
@@ -299,7 +296,9 @@ class Guidance:
             )
         return lag
 
-    def _solve_on_path(self, z: np.ndarray, lag: np.ndarray) -> SolveResult:
+    def _solve_on_path(
+        self, z: np.ndarray, lag: np.ndarray, slide: np.ndarray | None = None
+    ) -> SolveResult:
         N, Ts = self.config.N, self.config.Ts
         if self.progress is None:
             refusal = self._plan_approach(z)
@@ -319,6 +318,8 @@ class Guidance:
             s_bar = np.maximum.accumulate(np.maximum(s_bar, s0))
             s_bar[0] = s0
         window = path.parameters(s_bar)
+        if slide is not None:  # the path points the model must reach for the slid vehicle to
+            window = _slid(window, slide, Ts)  # be on the path (progress stays measured on it)
         z[2] += 2 * math.pi * round((window[0, 2] - z[2]) / (2 * math.pi))  # path's branch
         x0 = np.concatenate([z, [s0], lag])
         # the progress rate is virtual: never let it start above what the cap allows

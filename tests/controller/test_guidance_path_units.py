@@ -5,7 +5,6 @@ guidance asks and, for the stall, replay one real plan that stands still."""
 
 from __future__ import annotations
 
-import logging
 import math
 
 import numpy as np
@@ -324,9 +323,12 @@ def test_standing_within_half_a_metre_of_the_path_end_is_arriving(solver: Baseli
     assert modes[-1] == MODE_STOP and modes[-2] == MODE_NMPC
 
 
-def test_drift_shifts_the_time_window_and_is_only_warned_about_on_the_path(
-    solver: BaselineSolver, time_solver: BaselineSolver, caplog: pytest.LogCaptureFixture
+def test_drift_shifts_the_time_window_and_the_path_window_alike(
+    solver: BaselineSolver, time_solver: BaselineSolver
 ) -> None:
+    """Both formulations track their window moved by -drift·t (node i is i·Ts ahead); the path
+    formulation's progress is still measured on the path itself, so s̄, yaw, kappa and the
+    speed cap stay as without drift."""
     drift = np.array([0.3, -0.4])
     rec = Recording(time_solver)
     Guidance(TIME_CFG, FIELD, rec).step(_plant(), 7, drift=drift)
@@ -334,22 +336,21 @@ def test_drift_shifts_the_time_window_and_is_only_warned_about_on_the_path(
     shift = np.outer(np.arange(TIME_CFG.N + 1) * TIME_CFG.Ts, drift)
     np.testing.assert_allclose(rec.calls[0][1][:, :2], plain[:, :2] - shift, atol=1e-12)
     np.testing.assert_array_equal(rec.calls[0][1][:, 2:], plain[:, 2:])
-    path_rec = Recording(solver)
-    g = Guidance(CFG, FIELD, path_rec)
-    with caplog.at_level(logging.WARNING, logger="controller.guidance"):
-        g.step(_plant(), 0, drift=np.zeros(2))  # no drift: nothing to say
-        assert not caplog.records
-        g.step(_plant(x=0.05), 1, drift=-np.abs(drift))  # any non-zero drift, negative too
-        assert len(caplog.records) == 1
-        g.step(_plant(x=0.1), 2, drift=drift)  # said once
-    assert [r.getMessage() for r in caplog.records] == [
-        "guidance: drift compensation applies to the time formulation only"
-    ]
-    undrifted = Recording(solver)
-    h = Guidance(CFG, FIELD, undrifted)
+    drifted, undrifted = Recording(solver), Recording(solver)
+    g, h = Guidance(CFG, FIELD, drifted), Guidance(CFG, FIELD, undrifted)
     for k, x in enumerate((0.0, 0.05, 0.1)):
+        g.step(_plant(x=x), k, drift=drift)
         h.step(_plant(x=x), k)
-    np.testing.assert_array_equal(path_rec.calls[2][1], undrifted.calls[2][1])
+    shift = np.outer(np.arange(CFG.N + 1) * CFG.Ts, drift)
+    for k in (0, 2):  # the first engagement and a later step, whose s̄ comes from the plan
+        with_drift, without = drifted.calls[k][1], undrifted.calls[k][1]
+        assert with_drift.shape == without.shape == (CFG.N + 1, 6)
+        np.testing.assert_allclose(with_drift[:, :2], without[:, :2] - shift, atol=1e-12)
+        np.testing.assert_allclose(with_drift[:, 2:], without[:, 2:], atol=1e-9)
+        np.testing.assert_array_equal(drifted.calls[k][0], undrifted.calls[k][0])  # x0 as measured
+    zero = Recording(solver)
+    Guidance(CFG, FIELD, zero).step(_plant(), 0, drift=np.zeros(2))
+    np.testing.assert_array_equal(zero.calls[0][1], undrifted.calls[0][1])
 
 
 @pytest.mark.parametrize(
