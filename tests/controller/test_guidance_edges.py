@@ -583,12 +583,17 @@ def test_a_failed_lagged_solve_with_a_malformed_plan_is_a_fallback(
 
 
 @pytest.mark.parametrize("drift", [[0.3, 0.4], [0.0, 0.2], [-0.1, 0.0]])
-def test_any_non_zero_drift_is_warned_about_on_the_path(
-    solver: BaselineSolver, caplog: pytest.LogCaptureFixture, drift: list[float]
+def test_any_non_zero_drift_slides_the_path_window(
+    solver: BaselineSolver, drift: list[float]
 ) -> None:
-    with caplog.at_level(logging.WARNING, logger="controller.guidance"):
-        Guidance(CFG, FIELD, solver).step(_plant(), 0, drift=np.array(drift))
-    assert "drift compensation applies to the time formulation only" in caplog.text
+    """Either component alone moves the path formulation's window by -drift·t (it once only
+    warned: the time formulation slid its window, the path formulation did not)."""
+    drifted, plain = Rewritten(solver, {}), Rewritten(solver, {})
+    Guidance(CFG, FIELD, drifted).step(_plant(), 0, drift=np.array(drift))
+    Guidance(CFG, FIELD, plain).step(_plant(), 0)
+    shift = np.outer(np.arange(CFG.N + 1) * CFG.Ts, drift)
+    np.testing.assert_allclose(drifted.calls[0][1][:, :2], plain.calls[0][1][:, :2] - shift)
+    np.testing.assert_array_equal(drifted.calls[0][1][:, 2:], plain.calls[0][1][:, 2:])
 
 
 def test_a_stall_window_of_more_than_256_samples_still_ends_in_a_stop(
