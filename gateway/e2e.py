@@ -42,7 +42,7 @@ class CounterCheck:
     """Receiver side of the alive counter: a step of 1..max_delta is fine (max_delta-1 frames lost),
     0 is a repeated frame, anything else a jump. `resync()` forgets the reference (after a fault)."""
 
-    def __init__(self, max_delta: int = 2) -> None:
+    def __init__(self, max_delta: int) -> None:
         if not 1 <= max_delta < COUNTER_MODULO:
             raise ValueError(f"max_delta must be in 1..{COUNTER_MODULO - 1}, got {max_delta}")
         self.max_delta = max_delta

@@ -13,7 +13,7 @@ import pytest
 from link_frames import CODEC, session_core
 
 from gateway.core import CoreConfig
-from gateway.e2e import counter_tolerance
+from gateway.e2e import CounterCheck, counter_tolerance
 from gateway.ecu_rules import EcuRules, EcuRulesConfig
 from gateway.frames import ArticulatedCmd, ArticulatedState
 
@@ -105,3 +105,16 @@ def test_the_gateway_accepts_a_state_frame_after_the_losses_its_ecu_timeout_acce
     core.on_frame(0.0, _state(0))
     assert core.on_frame(0.1 * steps, _state(steps + 1)) is None  # a jump within the gap
     assert core.counts.state_rejected == 1 and "counter jump" in core.last_error
+
+
+@pytest.mark.parametrize("steps", [1, 15])
+def test_a_counter_check_takes_steps_from_1_to_15(steps: int) -> None:
+    check = CounterCheck(steps)
+    assert check.check(0) == "first" and check.check(steps % 16) == "ok"
+    assert check.check((steps + steps + 1) % 16) == ("jump" if steps < 15 else "repeated")
+
+
+@pytest.mark.parametrize("steps", [0, 16, 17, -1])
+def test_a_counter_check_beyond_1_to_15_is_refused(steps: int) -> None:
+    with pytest.raises(ValueError, match=rf"^max_delta must be in 1\.\.15, got {steps}$"):
+        CounterCheck(steps)
