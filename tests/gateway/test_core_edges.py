@@ -198,14 +198,18 @@ def test_the_first_session_does_not_resync_the_state_counter() -> None:
     assert core.counts.state_rejected == 1 and "repeated" in core.last_error
 
 
-def test_a_restarted_ecu_with_a_smaller_token_starts_its_counters_afresh() -> None:
+@pytest.mark.parametrize("token", [0x1000, 0x7FFF0000])  # below and above the old one
+def test_a_restarted_ecu_with_another_token_starts_its_counters_afresh(token: int) -> None:
+    """The DBC's 300 ms ECU timeout: counter steps up to 3 pass, so the new ECU's session
+    counter 0 after the old one's 5 (a step of 11) passes only because the new token resyncs
+    the counters (with a 5 s timeout every step up to 15 would pass anyway)."""
     old = EcuFrames(token=0x5EED1234)
-    core = session_core(ecu=old)
+    core = session_core(CoreConfig(ecu_timeout_s=0.3), ecu=old)
     for i in range(1, 6):
         old.report(core, 0.01 * i, "off")
-    new = EcuFrames(token=0x1000)  # counters from 0 again
+    new = EcuFrames(token=token)  # counters from 0 again
     core.on_frame(0.1, new.session())
-    assert core.session == 0x1000 and core.counts.state_rejected == 0
+    assert core.session == token and core.counts.state_rejected == 0
     assert core.on_frame(0.11, new.state("off")) is not None
 
 
