@@ -449,18 +449,21 @@ def _ecu_bus_with_loss(config: RunConfig, bus: BusConfig, realism: Realism) -> c
     ECU's side of the bus (the same frames, both directions); else None (the node opens its own)."""
     if config.layout != "processes" or realism.can_loss == 0:
         return None
-    p = realism.can_loss
-    raw = open_bus(bus, [CanCodec().cmd.frame_id])
-    return FaultyBus(raw, drop_p=p, drop_rx_p=p, seed=7, per_frame=config.mode == "realtime")
+    return _profile_loss(open_bus(bus, [CanCodec().cmd.frame_id]), realism, config.mode)
 
 
 def _gateway_bus_wrapper(hooks: RunHooks, realism: Realism, mode: str) -> BusWrapper | None:
     """The hooks' wrapper, else the profile's frame loss (both directions) on the gateway's bus."""
     if hooks.wrap_gateway_bus is not None or realism.can_loss == 0:
         return hooks.wrap_gateway_bus
+    return lambda bus: _profile_loss(bus, realism, mode)
+
+
+def _profile_loss(bus: can.BusABC, realism: Realism, mode: str) -> FaultyBus:
+    """bus losing the profile's share of frames both ways; drawn per frame stream in real time,
+    so the same frames are lost in every real-time run (lockstep: one seeded generator)."""
     p = realism.can_loss
-    per_frame = mode == "realtime"  # the same frames lost in every real-time run
-    return lambda bus: FaultyBus(bus, drop_p=p, drop_rx_p=p, seed=7, per_frame=per_frame)
+    return FaultyBus(bus, drop_p=p, drop_rx_p=p, seed=7, per_frame=mode == "realtime")
 
 
 def _bus(stack: ExitStack, config: RunConfig) -> BusConfig:
