@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from controller.config import NmpcConfig  # noqa: E402
-from controller.delay import D2, Lags  # noqa: E402
+from controller.extended_model import D2, Lags  # noqa: E402
 from controller.reference import scenario_reference  # noqa: E402
 from controller.sensed import SensedGuidance  # noqa: E402
 from sil.metrics import errors, mid_row_mask  # noqa: E402

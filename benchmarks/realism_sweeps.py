@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from controller.config import NmpcConfig  # noqa: E402
-from controller.delay import Lags  # noqa: E402
+from controller.extended_model import Lags  # noqa: E402
 from controller.reference import scenario_reference  # noqa: E402
 from controller.sensed import SensingConfig  # noqa: E402
 from sil.actuators import ActuatorConfig  # noqa: E402

@@ -18,34 +18,8 @@ import numpy as np
 
 from controller.buffered import Buffered
 from controller.ekf_library import library
-from controller.extended_model import (
-    D2,
-    EXTENDED_STATE_NAMES,
-    MAX_SUBSTEP_S,
-    NXA,
-    WX,
-    WY,
-    Lags,
-    extended,
-    parameters,
-    pieces,
-)
+from controller.extended_model import Lags, parameters, pieces
 from controller.model import NU, VehicleParams
-
-__all__ = [  # the state layout and Lags live in controller.extended_model; imported from here too
-    "D2",
-    "EXTENDED_STATE_NAMES",
-    "MAX_SUBSTEP_S",
-    "NXA",
-    "WX",
-    "WY",
-    "CommandHistory",
-    "Lags",
-    "Predictor",
-    "extended",
-    "pieces",
-    "predict",
-]
 
 
 class Predictor:

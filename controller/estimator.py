@@ -27,19 +27,9 @@ import numpy as np
 
 from contract.measurement import Reading
 from controller.buffered import Buffered
-from controller.delay import (
-    D2,
-    NXA,
-    WX,
-    WY,
-    CommandHistory,
-    Lags,
-    Predictor,
-    extended,
-    parameters,
-    pieces,
-)
+from controller.delay import CommandHistory, Predictor
 from controller.ekf_library import FUSE_INPUTS, library
+from controller.extended_model import D2, NXA, WX, WY, Lags, extended, parameters, pieces
 from controller.kalman_update import ANGLE_STATES, GNSS_ROWS, READINGS, ROWS
 from controller.model import ACTUATED_STATE_NAMES, NU, VehicleParams
 
@@ -63,9 +53,10 @@ ANGLE_LIMIT = math.pi / 2
 HEADING_LIMIT = math.pi + 1e-9  # headings arrive wrapped
 STATE_INDEX = {name: ACTUATED_STATE_NAMES.index(name) for name in ("gamma", "phi", "beta")}
 assert all(ANGLE_STATES[name] == i for name, i in STATE_INDEX.items())
-DIMENSION = {"gnss": GNSS_ROWS, "gamma": 1, "phi": 1, "beta": 1}  # rows of each reading
+DIMENSION = {"gnss": GNSS_ROWS, **dict.fromkeys(ANGLE_STATES, 1)}  # rows of each reading
 SLOT = {name: i for i, name in enumerate(READINGS)}  # a reading's entry in the update's mask
-ROW = {"gnss": 0, "gamma": GNSS_ROWS, "phi": GNSS_ROWS + 1, "beta": GNSS_ROWS + 2}  # its first z
+# its first row of z (kalman_update's layout: the fix's three, then one per angle in order)
+ROW = {"gnss": 0, **{name: GNSS_ROWS + j for j, name in enumerate(ANGLE_STATES)}}
 # fuse's w after [u, h, dt]: z, var and mask, in FUSE_INPUTS's layout; no reading there yet
 _W = {name: start for name, start, _ in FUSE_INPUTS}
 Z, VAR, MASK = _W["z"], _W["var"], _W["mask"]

@@ -18,8 +18,9 @@ import numpy as np
 
 from contract.measurement import Reading
 from controller.config import NmpcConfig
-from controller.delay import WX, WY, CommandHistory, Predictor, predict
+from controller.delay import CommandHistory, Predictor, predict
 from controller.estimator import Ekf, EstimatorConfig
+from controller.extended_model import WX, WY
 from controller.guidance import Command, Guidance
 from controller.model import NX
 from controller.ocp import LAG_STATES

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 from controller.config import NmpcConfig
-from controller.delay import Lags
 from controller.estimator import EstimatorConfig
+from controller.extended_model import Lags
 from controller.sensed import SensingConfig
 from sil.actuators import ActuatorConfig
 from sil.sensors import SensorsConfig

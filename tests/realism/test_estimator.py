@@ -9,8 +9,9 @@ import pytest
 
 from contract.measurement import Reading
 from controller.config import NmpcConfig
-from controller.delay import CommandHistory, Lags
+from controller.delay import CommandHistory
 from controller.estimator import Ekf, EstimatorConfig
+from controller.extended_model import Lags
 from controller.guidance import Guidance
 from controller.model import VehicleParams
 from controller.reference import scenario_reference

@@ -24,8 +24,9 @@ import pytest
 
 from contract.measurement import Reading
 from controller import ekf_library
-from controller.delay import CommandHistory, Lags, Predictor, predict
+from controller.delay import CommandHistory, Predictor, predict
 from controller.estimator import Ekf, EstimatorConfig
+from controller.extended_model import Lags
 from controller.model import VehicleParams
 
 DATA = Path(__file__).parent / "data"

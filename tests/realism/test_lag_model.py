@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from controller.config import NmpcConfig
-from controller.delay import Lags
 from controller.estimator import EstimatorConfig
+from controller.extended_model import Lags
 from controller.fast import FastOptions, FastSolver
 from controller.fast_stage import rk4
 from controller.guidance import Guidance
