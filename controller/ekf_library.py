@@ -70,8 +70,7 @@ def symbolic() -> list[ca.Function]:
     sparse or dense loops, so the code of each is there once."""
     x = ca.SX.sym("x", NXA)
     u, s, p = ca.SX.sym("u", NU), ca.SX.sym("s"), ca.SX.sym("p", NP)
-    rows, readings = kalman_update.ROWS, len(kalman_update.READINGS)
-    z, var, mask = ca.SX.sym("z", rows), ca.SX.sym("var", rows), ca.SX.sym("mask", readings)
+    z, var, mask = ca.SX.sym("z", _ROWS), ca.SX.sym("var", _ROWS), ca.SX.sym("mask", _READINGS)
     xs = rk4_substep(x, u, s, p)
     substep = _function("ekf_substep", [x, u, s, p], [xs])
     innovation = _function(

@@ -110,14 +110,6 @@ def xdot(x: ca.SX, u: ca.SX, p: ca.SX) -> ca.SX:
     return ca.vertcat(vehicle_dot, u[1], u[2], dv, ca.SX.zeros(3)) + drift
 
 
-def rk4_piece(x: ca.SX, u: ca.SX, h: ca.SX, p: ca.SX) -> ca.SX:
-    """RK4_SUBSTEPS explicit RK4 steps over h, input held: the symbolic end state."""
-    xk = x
-    for _ in range(RK4_SUBSTEPS):
-        xk = rk4_substep(xk, u, h / RK4_SUBSTEPS, p)
-    return xk
-
-
 def rk4_substep(x: ca.SX, u: ca.SX, step: ca.SX, p: ca.SX) -> ca.SX:
     """One explicit RK4 step of length `step`, input held."""
     k1 = xdot(x, u, p)
